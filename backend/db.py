@@ -73,6 +73,36 @@ MIGRATIONS = {  # from version n to n + 1
 }
 HISTORY_COLUMNS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t")
 
+# -- campaigns (issue 14): a self-contained block, created on every start (IF NOT EXISTS), so an
+# older file gains the tables without a version step. A campaign's runs are ordinary jobs; the
+# campaign_runs row ties (algorithm, run) to its job. Pruning never deletes a campaign's jobs.
+CAMPAIGN_STATUSES = ("running", "completed", "failed", "cancelled")
+_CAMPAIGN_STATUS_LIST = ", ".join(f"'{s}'" for s in CAMPAIGN_STATUSES)
+CAMPAIGN_SCHEMA = f"""
+CREATE TABLE IF NOT EXISTS campaigns (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    label TEXT CHECK (label IS NULL OR length(label) <= 200),
+    status TEXT NOT NULL CHECK (status IN ({_CAMPAIGN_STATUS_LIST})),
+    config TEXT NOT NULL CHECK (json_valid(config)),
+    job_requests TEXT NOT NULL CHECK (json_valid(job_requests)),
+    planned INTEGER NOT NULL CHECK (planned >= 1),
+    created_at REAL NOT NULL,
+    finished_at REAL,
+    cancel_requested INTEGER NOT NULL DEFAULT 0 CHECK (cancel_requested IN (0, 1)),
+    client TEXT,
+    message TEXT
+);
+CREATE TABLE IF NOT EXISTS campaign_runs (
+    campaign_id INTEGER NOT NULL REFERENCES campaigns (id) ON DELETE CASCADE,
+    algorithm TEXT NOT NULL,
+    run INTEGER NOT NULL CHECK (run >= 0),
+    seed TEXT NOT NULL,
+    job_id INTEGER NOT NULL UNIQUE REFERENCES jobs (id),
+    PRIMARY KEY (campaign_id, algorithm, run)
+) WITHOUT ROWID;
+"""
+CAMPAIGN_COLUMNS = frozenset({"label", "status", "finished_at", "cancel_requested", "message"})
+
 
 class Database:
     """The service's store; every method is safe to call from any thread of the service."""
@@ -96,7 +126,7 @@ class Database:
             for step in range(version or SCHEMA_VERSION, SCHEMA_VERSION):  # an older file: migrate in place
                 for statement in MIGRATIONS[step]:
                     self._conn.execute(statement)
-            for statement in SCHEMA.split(";"):
+            for statement in (SCHEMA + CAMPAIGN_SCHEMA).split(";"):
                 if statement.strip():
                     self._conn.execute(statement)
             self._conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
@@ -226,6 +256,60 @@ class Database:
         with self.transaction() as conn:
             conn.execute("DELETE FROM checkpoints WHERE job_id = ?", (job_id,))
 
+    # -- campaigns -------------------------------------------------------------------
+
+    def create_campaign(self, config: Mapping[str, Any], job_requests: Mapping[str, Any], planned: int,
+                        created_at: float, label: str | None = None, client: str | None = None) -> sqlite3.Row:
+        """`config` is CampaignConfig.to_dict(); `job_requests` the normalized job request of each
+        algorithm (seed and label set per run), so a restart with other limits creates the same runs."""
+        with self.transaction() as conn:
+            cursor = conn.execute(
+                "INSERT INTO campaigns (label, status, config, job_requests, planned, created_at, client) "
+                "VALUES (?, 'running', ?, ?, ?, ?, ?)",
+                (label, json.dumps(config, allow_nan=False), json.dumps(job_requests, allow_nan=False), planned,
+                 created_at, client))
+            return conn.execute("SELECT * FROM campaigns WHERE id = ?", (cursor.lastrowid,)).fetchone()
+
+    def get_campaign(self, campaign_id: int) -> sqlite3.Row | None:
+        rows = self._query("SELECT * FROM campaigns WHERE id = ?", (campaign_id,))
+        return rows[0] if rows else None
+
+    def list_campaigns(self, offset: int = 0, limit: int = 50) -> tuple[list[sqlite3.Row], int]:
+        """Newest first."""
+        with self._lock:
+            total = self._conn.execute("SELECT count(*) FROM campaigns").fetchone()[0]
+            rows = self._conn.execute("SELECT * FROM campaigns ORDER BY id DESC LIMIT ? OFFSET ?",
+                                      (limit, offset)).fetchall()
+        return rows, total
+
+    def campaigns_with_status(self, *statuses: str) -> list[sqlite3.Row]:
+        return self._query(f"SELECT * FROM campaigns WHERE status IN ({', '.join('?' * len(statuses))}) ORDER BY id",
+                           statuses)
+
+    def update_campaign(self, campaign_id: int, **values: Any) -> None:
+        unknown = set(values) - CAMPAIGN_COLUMNS
+        if unknown:
+            raise ValueError(f"not a campaign column: {sorted(unknown)}")
+        assignments = ", ".join(f"{name} = ?" for name in values)
+        with self.transaction() as conn:
+            conn.execute(f"UPDATE campaigns SET {assignments} WHERE id = ?", [*values.values(), campaign_id])
+
+    def add_campaign_run(self, campaign_id: int, algorithm: str, run: int, seed: int, job_id: int) -> None:
+        """The seed is stored as text: CampaignConfig.run_seed gives 64-bit seeds, beyond SQLite's integers."""
+        with self.transaction() as conn:
+            conn.execute("INSERT INTO campaign_runs (campaign_id, algorithm, run, seed, job_id) VALUES (?, ?, ?, ?, ?)",
+                         (campaign_id, algorithm, run, str(seed), job_id))
+
+    def campaign_runs(self, campaign_id: int) -> list[sqlite3.Row]:
+        """Every run created so far with its job's row (columns of jobs, plus algorithm, run, seed)."""
+        return self._query("SELECT jobs.*, r.algorithm AS run_algorithm, r.run AS run_index, r.seed AS run_seed "
+                           "FROM campaign_runs AS r JOIN jobs ON jobs.id = r.job_id "
+                           "WHERE r.campaign_id = ? ORDER BY r.run, r.algorithm", (campaign_id,))
+
+    def campaign_of_job(self, job_id: int) -> int | None:
+        rows = self._query("SELECT campaign_id FROM campaign_runs WHERE job_id = ?", (job_id,))
+        return rows[0][0] if rows else None
+
     # -- maintenance -----------------------------------------------------------------
 
     def prune(self, before: float) -> int:
@@ -233,7 +317,8 @@ class Database:
         (seconds since the epoch); queued and running jobs are never touched."""
         with self.transaction() as conn:
             terminal = ", ".join(f"'{s}'" for s in TERMINAL_STATUSES)
-            cursor = conn.execute(f"DELETE FROM jobs WHERE status IN ({terminal}) AND finished_at < ?", (before,))
+            cursor = conn.execute(f"DELETE FROM jobs WHERE status IN ({terminal}) AND finished_at < ? "
+                                  f"AND id NOT IN (SELECT job_id FROM campaign_runs)", (before,))
             return cursor.rowcount
 
 

@@ -19,6 +19,7 @@ import math
 import pickle
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from typing import Any
 
 from heli_core.decision import dict_from_vector
@@ -65,6 +66,8 @@ class JobManager:
         self._list_subscribers: set[asyncio.Queue] = set()
         self._list_sent: dict[int, float] = {}
         self._stopping = False
+        # called with (job, final) after every recorded change of a job (backend.campaigns listens)
+        self.listeners: list[Callable[[JobPublic, bool], None]] = []
 
     # -- life cycle ---------------------------------------------------------------------
 
@@ -141,15 +144,20 @@ class JobManager:
         rows, total = self.db.list_jobs(statuses, offset, limit)
         return [JobPublic.from_row(row) for row in rows], total
 
-    def submit(self, request: dict[str, Any], client: str | None = None) -> JobPublic:
-        """Store a normalized request (backend.validation.normalize_job) and queue it."""
+    def submit(self, request: dict[str, Any], client: str | None = None,
+               on_created: Callable[[int], None] | None = None) -> JobPublic:
+        """Store a normalized request (backend.validation.normalize_job) and queue it;
+        `on_created(job_id)` runs in the same transaction as the insert (a campaign links its run)."""
         queued = self.db.count_status("queued")
         if queued >= self.settings.max_queued:
             raise QueueFull(f"the queue is full: {queued} jobs wait for a worker (HELITUNE_MAX_QUEUED)")
         if client is not None and (active := self.db.count_active(client)) >= self.settings.client_max_active_jobs:
             raise QueueFull(f"this client has {active} queued or running jobs (HELITUNE_CLIENT_MAX_ACTIVE_JOBS); "
                             f"wait for one to end or cancel one")
-        row = self.db.create_job(request, time.time(), client)
+        with self.db.transaction():
+            row = self.db.create_job(request, time.time(), client)
+            if on_created is not None:
+                on_created(row["id"])
         self.executor.submit(JobSpec(row["id"], request, None, self.settings.checkpoint_seconds))
         job = JobPublic.from_row(row)
         self._publish_list(job)
@@ -168,7 +176,18 @@ class JobManager:
                                    message="cancelled before it started")
         job = self.get(job_id)
         self._publish(job, final=job.status == "cancelled")
+        self._notify(job, job.status == "cancelled")
         return job
+
+    def stopping(self) -> bool:
+        return self._stopping
+
+    def _notify(self, job: JobPublic, final: bool) -> None:
+        for listener in self.listeners:
+            try:
+                listener(job, final)
+            except Exception:
+                log.exception("a job listener failed on job %d", job.id)
 
     def health(self) -> dict[str, Any]:
         return {"status": "ok", "workers": self.executor.status(),
@@ -240,9 +259,10 @@ class JobManager:
                 message = {"type": "iteration", "item": item}
                 for queue in subscribers:
                     queue.put_nowait(message)
-            if subscribers or self._list_subscribers:
-                self._publish(self.get(job_id), final=change["final"],
-                              progress_only=not (change["status"] or change["final"]))
+            if subscribers or self._list_subscribers or self.listeners:
+                job = self.get(job_id)
+                self._publish(job, final=change["final"], progress_only=not (change["status"] or change["final"]))
+                self._notify(job, change["final"])
 
     def _on_started(self, job_id: int, row: Any, payload: dict, change: dict) -> None:
         now = time.time()

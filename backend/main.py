@@ -22,8 +22,9 @@ from .api.errors import BodySizeLimit, install_error_handlers
 from .api import fairness, security
 from .api.contract import contract_openapi
 from .api.errors import MALFORMED, api_fallback
-from .api.routes import catalogue, jobs, simulate as simulate_routes, streams, viewer as viewer_routes, viewer_proxy
+from .api.routes import campaigns, catalogue, jobs, simulate as simulate_routes, streams, viewer as viewer_routes, viewer_proxy
 from .core.config import Settings
+from .campaigns import CampaignManager
 from .jobs import JobManager
 from .viewer import ViewerService
 
@@ -41,6 +42,9 @@ Websocket streams (not listed below, OpenAPI has no websockets):
   and the server closes. Unknown id: `{"type": "error", "detail": ...}` and close code 4404.
 - `WS /ws/jobs?limit=50`: `{"type": "snapshot", "items": [JobPublic]}` (newest first), then
   `{"type": "job", "job": JobPublic}` on every status change (progress at most 10 per second per job).
+- `WS /ws/campaigns/{id}`: `{"type": "campaign", "campaign": CampaignPublic}` now and on every change
+  (a run created or finished; progress at most 4 per second), then `{"type": "final", "campaign"}` and
+  the server closes. Unknown id: `{"type": "error", "detail": ...}` and close code 4404.
 """
 
 
@@ -50,6 +54,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     await asyncio.to_thread(simulate, "paper_mpso", options=ModelOptions(t_final=0.1))  # load the kernel
     app.state.jobs = JobManager(settings)
     await app.state.jobs.start()
+    app.state.campaigns = CampaignManager(app.state.jobs, settings)
+    app.state.campaigns.start()  # after the jobs' recovery: tops up the running campaigns
     # the 3D view: one viser server, in this process only (never in the workers)
     # on loopback only: browsers reach it through the service's /viewer proxy (same checks)
     app.state.viewer = ViewerService(settings.viser_port, "127.0.0.1") if settings.viewer_enabled else None
@@ -61,6 +67,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         if app.state.viewer is not None:
             await asyncio.to_thread(app.state.viewer.stop)
         await app.state.jobs.stop()
+        app.state.campaigns.stop()
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -78,9 +85,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,
                            allow_methods=["GET", "POST", "DELETE"], allow_headers=["authorization", "content-type"])
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.trusted_hosts)
-    for public in (security.router, catalogue.router, jobs.service_router, streams.router, viewer_proxy.router):
+    for public in (security.router, catalogue.router, jobs.service_router, streams.router, campaigns.ws_router,
+                   viewer_proxy.router):
         app.include_router(public)  # (the websockets check the token and Origin themselves)
-    for guarded in (simulate_routes.router, jobs.router, viewer_routes.router):
+    for guarded in (simulate_routes.router, jobs.router, campaigns.router, viewer_routes.router):
         app.include_router(guarded, dependencies=[security.Authorized], responses=security.UNAUTHORIZED | MALFORMED)
 
     app.openapi = lambda: contract_openapi(app, settings)  # type: ignore[method-assign]

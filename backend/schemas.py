@@ -38,6 +38,7 @@ def integral_floats(data: Any, fields: tuple[str, ...]) -> Any:
         return data
     return data | {name: int(data[name]) for name in fields
                    if isinstance(data.get(name), float) and data[name].is_integer()}
+MAX_SEED = 2**64 - 1  # a campaign run's seed (CampaignConfig.run_seed) is 64 bits; it lives in the JSON request
 HARD_MAX_ITERATIONS = 1_000_000  # Settings may only lower these (max_iterations, max_population)
 HARD_MAX_POPULATION = 100_000
 
@@ -65,8 +66,8 @@ class JobCreate(BaseModel):
     population: int = Field(ge=2, le=HARD_MAX_POPULATION,
                             description="population size; at least the algorithm's min_popsize, "
                                         "at most HELITUNE_MAX_POPULATION (200)")
-    seed: int | None = Field(None, ge=0, le=MAX_SQLITE_INT,
-                             description="random seed; null: the service draws one and stores it")
+    seed: int | None = Field(None, ge=0, le=MAX_SEED,
+                             description="random seed (up to 2^64 - 1); null: the service draws one and stores it")
     scenario: Name = Field("nominal", description="a name from GET /api/scenarios")
     options: Annotated[dict[Name, Any], Field(max_length=64)] = Field(
         default_factory=dict, description="model options {name: value} (GET /api/options); missing ones "

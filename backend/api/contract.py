@@ -30,6 +30,7 @@ from heli_core.scenarios import SCENARIOS
 from heli_core.simulate import PID_GAIN_LIMIT, PID_PRESET_NAME
 
 from ..core.config import MAX_SQLITE_INT, Settings
+from ..schemas import MAX_SEED
 
 SOURCES = ("params", "preset", "job_id")
 OPTION_RULES = "the model options' own rules (after the profile): controller_rate_hz 0 or >= 10 Hz; rotor_thrust_min < rotor_thrust_max; at most 2,000,000 plant steps per simulation"
@@ -37,6 +38,10 @@ JOB_RULES = ["iterations x population x integration steps (t_final / dt, or t_fi
              "plant_substeps; x4 when robust, x3 with the step check) <= HELITUNE_MAX_JOB_STEPS", OPTION_RULES,
              "the solvers' cross-checks (missing hyperparameters at their defaults): ga elite_count < population; "
              "ica n_imperialists <= population // 2; bat f_min <= f_max; aco archive_size != 1"]
+CAMPAIGN_RULES = ["every algorithm's run is a job: the job rules above for each (its work bound, its "
+                  "hyperparameters' cross-checks), and population >= each algorithm's min_popsize "
+                  "(GET /api/algorithms)", "runs x algorithms x iterations x population <= "
+                  "HELITUNE_MAX_CAMPAIGN_EVALUATIONS", OPTION_RULES]
 SIMULATE_RULES = ["integration steps (t_final / dt, or t_final x controller_rate_hz x plant_substeps) <= "
                   "HELITUNE_MAX_SIMULATE_STEPS", OPTION_RULES,
                   "job_id: the job exists (else 404) and has parameters (else 409)"]
@@ -106,6 +111,24 @@ def job_create_schema(base: dict[str, Any], settings: Settings) -> dict[str, Any
             **({"examples": base["examples"]} if "examples" in base else {})}
 
 
+def campaign_create_schema(base: dict[str, Any], settings: Settings) -> dict[str, Any]:
+    """CampaignCreate with this service's limits, the registries' names and each algorithm's
+    hyperparameters (what POST /api/campaigns accepts, except CAMPAIGN_RULES)."""
+    schema = copy.deepcopy(base)
+    props = schema["properties"]
+    props["iterations"]["maximum"] = settings.max_iterations
+    props["population"]["maximum"] = settings.max_population
+    props["scenario"] |= {"enum": list(SCENARIOS)}
+    props["options"] = options_schema()
+    props["algorithms"]["items"] = {"type": "string", "enum": list(REGISTRY)}
+    props["hyperparameters"] = {"type": "object", "additionalProperties": False,
+                                "description": props["hyperparameters"].get("description", ""),
+                                "properties": {name: _hyperparameters_schema(info) for name, info in REGISTRY.items()}}
+    schema["additionalProperties"] = False
+    schema["x-cross-field-rules"] = CAMPAIGN_RULES
+    return schema
+
+
 def simulate_schema(base: dict[str, Any], settings: Settings, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """SimulateRequest (and the viewer's sources, with `extra` properties) as one branch per source."""
     common = {k: copy.deepcopy(v) for k, v in base["properties"].items() if k not in SOURCES and k != "controller"}
@@ -152,6 +175,9 @@ def contract_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
     schemas = doc.get("components", {}).get("schemas", {})
     if "JobCreate" in schemas:
         schemas["JobCreate"] = job_create_schema(schemas["JobCreate"], settings)
+    for name in ("CampaignCreate",):
+        if name in schemas:
+            schemas[name] = campaign_create_schema(schemas[name], settings)
     if "SimulateRequest" in schemas:
         schemas["SimulateRequest"] = simulate_schema(schemas["SimulateRequest"], settings)
     for name in ("ViewerSource", "ViewerLoadRequest"):
@@ -166,5 +192,9 @@ def contract_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
                 operation.pop("security", None)
                 operation.get("responses", {}).pop("401", None)
     exact_integer_bounds(doc)
+    for branch in schemas.get("JobCreate", {}).get("oneOf", []):  # a seed is not stored as an SQLite integer
+        for option in branch["properties"]["seed"].get("anyOf", []):
+            if option.get("type") == "integer":
+                option["maximum"] = MAX_SEED
     app.openapi_schema = doc
     return doc

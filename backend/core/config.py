@@ -95,6 +95,15 @@ class Settings(BaseSettings):
     client_simulate_rate: float = Field(
         20.0, gt=0, description="simulations per second one client may ask for (a burst of twice that)")
     max_attempts: int = Field(3, ge=1, le=100, description="a job whose worker dies runs at most this often")
+    # -- campaigns (POST /api/campaigns): their runs are jobs under the limits above, plus these --
+    max_campaign_evaluations: float = Field(
+        1e7, gt=0, description="bound on a campaign's total work: runs x algorithms x iterations x population "
+                               "candidate evaluations (the paper's 8 x 25 x 500 x 30 is 3e6)")
+    campaign_max_active_jobs: int = Field(
+        4, ge=1, le=10_000, description="jobs of one campaign queued or running at once; the next run's job is "
+                                        "created when one ends (so a campaign never floods the queue)")
+    client_max_active_campaigns: int = Field(4, ge=1, description="running campaigns one client may have; "
+                                                                   "beyond: 429")
 
     @field_validator("token")
     @classmethod

@@ -28,6 +28,27 @@ async def _next(queue: asyncio.Queue, receiver: asyncio.Task) -> Any:
     return None
 
 
+async def not_found(websocket: WebSocket, detail: str) -> None:
+    """Accepted, then refused: an error message and close code 4404."""
+    await websocket.send_json({"type": "error", "detail": detail})
+    await websocket.close(CLOSE_NOT_FOUND)
+
+
+async def relay_until_final(websocket: WebSocket, queue: asyncio.Queue, receiver: asyncio.Task,
+                            keep: Any = lambda message: True) -> None:
+    """Send the queue's messages (those `keep` passes) until a "final" one, then close; close
+    with 1012 when the service stops first."""
+    while (message := await _next(queue, receiver)) is not None:
+        if not keep(message):
+            continue
+        await websocket.send_json(message)
+        if message["type"] == "final":
+            await websocket.close()
+            return
+    if not receiver.done():
+        await websocket.close(1012)  # the service restarts
+
+
 async def _client_gone(websocket: WebSocket) -> None:
     """Ignore whatever the client sends; return when it disconnects."""
     while (await websocket.receive())["type"] != "websocket.disconnect":
@@ -46,8 +67,7 @@ async def job_stream(websocket: WebSocket, job_id: int, jobs: JobsDep) -> None:
 async def _job_stream(websocket: WebSocket, job_id: int, jobs: Any) -> None:
     await websocket.accept()
     if not 1 <= job_id <= MAX_SQLITE_INT or jobs.db.get_job(job_id) is None:
-        await websocket.send_json({"type": "error", "detail": f"job {job_id} not found"})
-        await websocket.close(CLOSE_NOT_FOUND)
+        await not_found(websocket, f"job {job_id} not found")
         return
     queue = jobs.subscribe(job_id)
     receiver = asyncio.ensure_future(_client_gone(websocket))
@@ -60,18 +80,17 @@ async def _job_stream(websocket: WebSocket, job_id: int, jobs: Any) -> None:
             await websocket.send_json({"type": "final", "job": job.model_dump(mode="json")})
             await websocket.close()
             return
-        last = history[-1]["iteration"] if history else 0
-        while (message := await _next(queue, receiver)) is not None:
-            if message["type"] == "iteration":
-                if message["item"]["iteration"] <= last:
-                    continue
-                last = message["item"]["iteration"]
-            await websocket.send_json(message)
-            if message["type"] == "final":
-                await websocket.close()
-                return
-        if not receiver.done():
-            await websocket.close(1012)  # the service restarts
+        last = [history[-1]["iteration"] if history else 0]
+
+        def new(message: dict) -> bool:  # an iteration the history already held is not sent again
+            if message["type"] != "iteration":
+                return True
+            if message["item"]["iteration"] <= last[0]:
+                return False
+            last[0] = message["item"]["iteration"]
+            return True
+
+        await relay_until_final(websocket, queue, receiver, new)
     except WebSocketDisconnect:
         pass
     finally:

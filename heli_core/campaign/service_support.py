@@ -1,0 +1,96 @@
+"""What a service needs to run a campaign as jobs and read it with the CLI's own code.
+
+The service stores a campaign's runs as jobs, not as run files; ``run_record`` turns one
+finished run into the record ``runner`` writes to ``runs/<alg>-<run>.json`` (the shape
+``report.compute_tables`` reads), so the service's tables and report come from the same code
+as the CLI's. Nothing here knows of the web.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..decision import ParameterError, dict_from_vector
+from .config import CampaignConfig
+from .runner import RUN_FORMAT, run_name, write_json_atomic
+
+HISTORY_FIELDS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed")
+BAND_QUANTILES = (0.25, 0.75)  # Fig. 8's band in the dashboard: the interquartile range over runs
+
+
+def run_record(config: CampaignConfig, algorithm: str, run: int, result: dict[str, Any],
+               history: list[dict[str, Any]]) -> dict[str, Any]:
+    """One finished run as a run file holds it. ``result`` has best_cost, best_x, nfev, nit,
+    elapsed and message; ``history`` one dict per iteration (HISTORY_FIELDS)."""
+    return {
+        "format": RUN_FORMAT, "algorithm": algorithm, "run": run, "seed": config.run_seed(algorithm, run),
+        "population": config.population, "iterations": config.iterations,
+        "hyperparameters": config.hyperparameters.get(algorithm, {}), "problem": config.problem().to_dict(),
+        "params": dict_from_vector(result["best_x"]), "status": "completed",
+        "best_cost": float(result["best_cost"]), "best_x": [float(v) for v in result["best_x"]],
+        "nfev": int(result["nfev"]), "nit": int(result["nit"]), "elapsed": float(result["elapsed"]),
+        "message": result.get("message"),
+        "history": {name: [item[name] for item in history] for name in HISTORY_FIELDS},
+    }
+
+
+def convergence_bands(config: CampaignConfig, runs: dict[tuple[str, int], dict[str, Any]]) -> dict[str, Any]:
+    """Per algorithm: the mean best-so-far cost per iteration over its finished runs, and the
+    BAND_QUANTILES around it (what Fig. 8 in the dashboard draws), with the runs behind it."""
+    bands = {}
+    for alg in config.algorithms:
+        curves = [runs[(alg, r)]["history"]["best_cost"] for r in range(config.runs) if (alg, r) in runs]
+        curves = np.array([c[:config.iterations] for c in curves if len(c) >= config.iterations])
+        if not curves.size:
+            continue
+        low, high = np.quantile(curves, BAND_QUANTILES, axis=0)
+        bands[alg] = {"runs": int(curves.shape[0]), "mean": curves.mean(axis=0).tolist(),
+                      "low": low.tolist(), "high": high.tolist(), "quantiles": list(BAND_QUANTILES)}
+    return bands
+
+
+def write_campaign_folder(config: CampaignConfig, runs: dict[tuple[str, int], dict[str, Any]], out: Path) -> None:
+    """The folder `helitune campaign` would have written for these runs (campaign.json, runs/)."""
+    write_json_atomic(out / "campaign.json", config.to_dict())
+    for (alg, run), record in runs.items():
+        write_json_atomic(out / "runs" / f"{run_name(alg, run)}.json", record)
+
+
+def render_campaign_report(config: CampaignConfig, runs: dict[tuple[str, int], dict[str, Any]],
+                           outcome_note: str = "") -> dict[str, Any]:
+    """{"tables", "markdown", "html", "error"}: report.render_report where it exists, else the
+    CLI's build_report on a temporary folder of these runs (the same tables and text either way).
+    When a best cannot be simulated (MPSO's boxes may carry it outside the parameter limits
+    simulate() enforces), the statistical tables alone, markdown and html None, and why in "error"."""
+    from . import report
+
+    try:
+        return _render(config, runs, outcome_note) | {"error": None}
+    except ParameterError as exc:
+        why = (f"the simulated tables (Table 3, robustness, step check) and the report cannot be made: "
+               f"a best run's parameters are outside the simulator's limits ({exc})")
+        return {"tables": report._jsonable(report.compute_tables(config, runs)), "markdown": None, "html": None,
+                "error": why}
+
+
+def _render(config: CampaignConfig, runs: dict[tuple[str, int], dict[str, Any]], outcome_note: str) -> dict[str, Any]:
+    from . import report
+
+    render = getattr(report, "render_report", None)
+    if render is not None:
+        rendered = render(config, runs, outcome_note)
+        return rendered | {"tables": report._jsonable(rendered["tables"])}
+    with tempfile.TemporaryDirectory(prefix="helitune-report-") as tmp:
+        out = Path(tmp)
+        write_campaign_folder(config, runs, out)
+        report.build_report(out, outcome_note)
+        return {"tables": json.loads((out / "tables.json").read_text()),
+                "markdown": (out / "report.md").read_text(), "html": (out / "report.html").read_text()}
+
+
+__all__ = ["run_record", "convergence_bands", "render_campaign_report", "write_campaign_folder"]
