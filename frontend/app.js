@@ -4,17 +4,19 @@ import { OptimizeTab } from "./js/optimize.js";
 import { TuneTab } from "./js/tune.js";
 import { CompareTab } from "./js/compare.js";
 import { ViewerTab } from "./js/viewer.js";
+import { CampaignTab } from "./js/campaign.js";
 import { ensureLogin } from "./js/auth.js";
 import { $, $$, h } from "./js/util.js";
 
-const TABS = ["optimize", "tune", "compare", "viewer"];
-const HASH = { optimize: "#optimize", tune: "#tune", compare: "#compare", viewer: "#3d" };
+const TABS = ["optimize", "tune", "compare", "viewer", "campaign"];
+const HASH = { optimize: "#optimize", tune: "#tune", compare: "#compare", viewer: "#3d", campaign: "#campaign" };
 
 const optimize = new OptimizeTab();
 const tune = new TuneTab();
 const compare = new CompareTab();
 const viewer = new ViewerTab(() => tune.snapshot());
-const modules = { optimize, tune, compare, viewer };
+const campaign = new CampaignTab();
+const modules = { optimize, tune, compare, viewer, campaign };
 let ready = false;
 let current = null;
 
@@ -95,6 +97,7 @@ async function start() {
   tune.init();
   compare.init();
   viewer.init();
+  campaign.init();
   bus.on("connection", setConnection);
   try {
     await refreshJobs();

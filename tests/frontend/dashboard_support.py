@@ -35,6 +35,21 @@ def open_dashboard(page, tab: str = "") -> None:
     page.wait_for_selector("body[data-ready=true]")
 
 
+def record_points(page, selector: str) -> None:
+    """Keep every value the element's data-points takes (a chart's redraws) in window.__pointsSeen."""
+    page.evaluate("""(selector) => {
+        window.__pointsSeen = [];
+        const el = document.querySelector(selector);
+        new MutationObserver(() => window.__pointsSeen.push(Number(el.dataset.points)))
+            .observe(el, {attributes: true, attributeFilter: ['data-points']});
+    }""", selector)
+
+
+def points_seen(page) -> list[int]:
+    """The nonzero values recorded since record_points."""
+    return [n for n in page.evaluate("window.__pointsSeen") if n > 0]
+
+
 def screenshot(page, name: str) -> Path:
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     path = ARTIFACTS / f"{name}.png"

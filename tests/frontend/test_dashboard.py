@@ -12,11 +12,12 @@ import statistics
 
 import pytest
 
-from dashboard_support import ARTIFACTS, SHORT, create_job, open_dashboard, screenshot, wait_job, wait_until
+from dashboard_support import (ARTIFACTS, SHORT, create_job, open_dashboard, points_seen, record_points, screenshot,
+                               wait_job, wait_until)
 
 pytestmark = pytest.mark.browser
 
-TABS = ("optimize", "tune", "compare", "viewer")
+TABS = ("optimize", "tune", "compare", "viewer", "campaign")
 
 
 def fill_job_form(page, *, algorithm="pso", iterations=30, population=8, seed=3, t_final=2.0, label=None):
@@ -46,12 +47,7 @@ def chart_points(page, selector="#conv-chart") -> int:
 def test_start_a_job_watch_it_converge_and_finish(page, api):
     open_dashboard(page)
     # Record every redraw of the chart: the points must arrive while the job runs.
-    page.evaluate("""() => {
-        window.__pointsSeen = [];
-        const el = document.querySelector('#conv-chart');
-        new MutationObserver(() => window.__pointsSeen.push(Number(el.dataset.points)))
-            .observe(el, {attributes: true, attributeFilter: ['data-points']});
-    }""")
+    record_points(page, "#conv-chart")
     iterations = 40
     fill_job_form(page, iterations=iterations, population=10, label="browser test")
     page.click("#start-job")
@@ -61,7 +57,7 @@ def test_start_a_job_watch_it_converge_and_finish(page, api):
     assert row.locator("input[type=checkbox]").is_checked(), "a new job is overlaid on the chart"
     page.wait_for_selector(f"#job-row-{job_id}[data-status=completed]", timeout=120_000)
     page.wait_for_function(f"() => Number(document.querySelector('#conv-chart').dataset.points) >= {iterations}")
-    seen = [n for n in page.evaluate("window.__pointsSeen") if n > 0]
+    seen = points_seen(page)
     assert len(set(seen)) >= 2, f"the chart should grow while the job runs, saw {seen}"
     assert chart_points(page) == iterations
     # The chart is log-scale and holds the job's best RMSE per iteration.
@@ -332,7 +328,7 @@ def test_keyboard_focus_order_and_tabs(page):
     assert page.evaluate("document.activeElement.id") == "tab-tune"
     assert page.locator("#panel-tune").is_visible() and page.url.endswith("#tune")
     page.keyboard.press("End")
-    assert page.evaluate("document.activeElement.id") == "tab-viewer"
+    assert page.evaluate("document.activeElement.id") == "tab-campaign"
     page.keyboard.press("Home")
     assert page.locator("#panel-optimize").is_visible()
     # Visible focus: the focused control gets an outline.

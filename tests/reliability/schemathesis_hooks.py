@@ -61,10 +61,27 @@ def breaks_solver_cross_check(job: dict) -> bool:
         return False
 
 
+def breaks_campaign_rules(campaign: dict) -> bool:
+    """A campaign whose population is below an algorithm's min_popsize, or one of whose runs
+    breaks a job rule (the solvers' cross-checks, the model options' rules)."""
+    algorithms, population = campaign.get("algorithms"), campaign.get("population")
+    hyperparameters = campaign.get("hyperparameters", {})
+    if not isinstance(algorithms, list) or not isinstance(population, int) or not isinstance(hyperparameters, dict):
+        return False
+    infos = [REGISTRY[name] for name in algorithms if isinstance(name, str) and name in REGISTRY]
+    if any(population < info.min_popsize for info in infos):
+        return True
+    return breaks_option_rules(campaign) or any(
+        breaks_solver_cross_check({"algorithm": info.name, "population": population,
+                                   "hyperparameters": hyperparameters.get(info.name, {})}) for info in infos)
+
+
 def keeps_the_schema_only_rules(body) -> bool:
     """False for a body that breaks one of the rules JSON Schema cannot state."""
     if not isinstance(body, dict):
         return True
+    if "algorithms" in body:  # a campaign: its evaluation bound holds at this server's limits
+        return not breaks_campaign_rules(body)
     if "algorithm" in body:  # the work bound holds for every schema-valid job at this server's limits
         return not (breaks_solver_cross_check(body | {"hyperparameters": body.get("hyperparameters", {})})
                     or breaks_option_rules(body))

@@ -21,8 +21,12 @@ from .conftest import TOKEN
 # what must never be open: everything that starts, cancels or changes work, and job data
 MUST_BE_GUARDED = {("post", "/api/jobs"), ("delete", "/api/jobs/{job_id}"), ("post", "/api/simulate"),
                    ("post", "/api/viewer/load"), ("get", "/api/jobs"), ("get", "/api/jobs/{job_id}"),
-                   ("get", "/api/jobs/{job_id}/history")}
-WEBSOCKETS = ("/ws/jobs", "/ws/jobs/1", "/viewer")
+                   ("get", "/api/jobs/{job_id}/history"), ("post", "/api/campaigns"),
+                   ("post", "/api/campaigns/estimate"), ("get", "/api/campaigns"),
+                   ("get", "/api/campaigns/{campaign_id}"), ("delete", "/api/campaigns/{campaign_id}"),
+                   ("get", "/api/campaigns/{campaign_id}/tables"), ("get", "/api/campaigns/{campaign_id}/report"),
+                   ("get", "/api/campaigns/{campaign_id}/bests")}
+WEBSOCKETS = ("/ws/jobs", "/ws/jobs/1", "/ws/campaigns/1", "/viewer")
 CREDENTIALS = {"none": {}, "wrong": {"authorization": "Bearer not-the-token"},
                "right": {"authorization": f"Bearer {TOKEN}"}}
 
@@ -36,7 +40,7 @@ def operations(base: str) -> list[tuple[str, str, bool]]:
 
 
 def call(base: str, method: str, path: str, headers: dict[str, str]) -> httpx.Response:
-    url = base + path.replace("{job_id}", "1")
+    url = base + path.replace("{job_id}", "1").replace("{campaign_id}", "1")
     body = {} if method in ("post", "put", "patch") else None
     return httpx.request(method.upper(), url, json=body, headers=headers, timeout=30)
 
