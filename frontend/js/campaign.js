@@ -57,12 +57,17 @@ export class CampaignTab {
     $("#cp-select").addEventListener("change", () => this.show(Number($("#cp-select").value)));
     $("#cp-refresh").addEventListener("click", () => this.loadList());
     $("#cp-cancel").addEventListener("click", () => this.cancel());
+    bus.on("campaign-show", (id) => { // from the Compare tab
+      this.requested = id;
+      if (this.shown) this.loadList(id);
+      bus.emit("show-tab", "campaign");
+    });
   }
 
   onShow() {
     if (!this.shown) {
       this.shown = true;
-      this.loadList();
+      this.loadList(this.requested);
       this.estimate();
     }
     for (const id of ["#cp-box", "#cp-fig8"]) if (window.Plotly && $(id).data) window.Plotly.Plots.resize($(id));

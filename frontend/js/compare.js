@@ -142,7 +142,7 @@ export class CompareTab {
     const box = $("#c-campaign");
     box.replaceChildren(h("p", { class: "loading" }, "Loading campaign results…"));
     const none = () => box.replaceChildren(h("p", { class: "muted", id: "no-campaign" },
-      "No campaign results yet. Run `helitune campaign` to produce Tables 5-7."));
+      "No campaign yet. Launch one on the Campaign tab (or run `helitune campaign`)."));
     try {
       const declared = await hasRoute("/api/campaigns");
       if (declared === false) { none(); return; }
@@ -157,17 +157,16 @@ export class CompareTab {
   }
 }
 
-// The campaign format is not fixed by docs/API.md yet: render tables generically.
+// A campaign of GET /api/campaigns (CampaignPublic): its per-algorithm summary; the rest is on
+// the Campaign tab.
 function renderCampaign(c, i) {
-  const title = c.label || c.name || (c.id !== undefined ? `Campaign ${c.id}` : `Campaign ${i + 1}`);
-  const parts = [h("h3", {}, title, c.status ? ` (${c.status})` : "")];
-  const tables = c.tables || c.results || null;
-  if (tables && typeof tables === "object") {
-    for (const [name, t] of Object.entries(tables)) parts.push(h("h4", {}, name), renderAnyTable(t));
-  } else {
-    parts.push(renderAnyTable(c));
-  }
-  return h("div", { class: "campaign" }, parts);
+  const title = c.label || (c.id !== undefined ? `Campaign #${c.id}` : `Campaign ${i + 1}`);
+  const open = h("button", { type: "button", class: "small", onclick: () => bus.emit("campaign-show", c.id) },
+    "Open in the Campaign tab");
+  const rows = (c.algorithms || []).map((a) => ({ Algorithm: a.label, Runs: `${a.completed} / ${a.planned}`,
+    Best: a.best, Mean: a.mean, Median: a.median }));
+  return h("div", { class: "campaign" }, h("h3", {}, title, c.status ? ` (${c.status}) ` : " ", open),
+    rows.length ? renderAnyTable(rows) : null);
 }
 
 function renderAnyTable(t) {

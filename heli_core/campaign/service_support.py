@@ -93,4 +93,25 @@ def _render(config: CampaignConfig, runs: dict[tuple[str, int], dict[str, Any]],
                 "markdown": (out / "report.md").read_text(), "html": (out / "report.html").read_text()}
 
 
-__all__ = ["run_record", "convergence_bands", "render_campaign_report", "write_campaign_folder"]
+def cli_arguments(config: CampaignConfig) -> list[str]:
+    """The `helitune campaign` arguments (after the command) that run this configuration: the
+    options that differ from the profile's, and every field that differs from the CLI's default."""
+    from ..options import options_for_profile
+
+    base = options_for_profile(config.profile, {}).to_dict()
+    args = ["--algorithms", ",".join(config.algorithms), "--runs", str(config.runs),
+            "--iterations", str(config.iterations), "--population", str(config.population),
+            "--seed", str(config.seed), "--bound-policy", config.bound_policy, "--profile", config.profile,
+            "--scenario", config.scenario, "--robust-aggregate", config.robust_aggregate,
+            "--effort-weight", repr(config.effort_weight)]
+    args += ["--robust"] * config.robust + ["--step-check"] * config.step_check
+    if config.step_tolerance is not None:
+        args += ["--step-tolerance", repr(config.step_tolerance)]
+    args += [a for name, value in config.options.items() if base.get(name) != value
+             for a in ("--option", f"{name}={value}")]
+    args += [a for alg, values in config.hyperparameters.items() for name, value in values.items()
+             for a in ("--hyperparameter", f"{alg}.{name}={value}")]
+    return args
+
+
+__all__ = ["cli_arguments", "run_record", "convergence_bands", "render_campaign_report", "write_campaign_folder"]

@@ -15,9 +15,10 @@ import pytest
 
 from backend.db import Database
 from heli_core.campaign import CampaignConfig
+from heli_core.campaign.service_support import cli_arguments
 from heli_core.decision import PARAM_NAMES
 
-from .conftest import SHORT_OPTIONS, LiveServer, make_settings, recv_json, wait_until
+from .conftest import SHORT_OPTIONS, LiveServer, ServiceProcess, make_settings, recv_json, wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 TIMING = ("elapsed_mean_s",)  # the only figures of a table that depend on the machine, not the seeds
@@ -57,13 +58,10 @@ def stream_campaign(client, campaign_id: int, timeout: float = 180) -> list[dict
             assert message["type"] == "campaign", message
 
 
-def cli_tables(body: dict, out: Path) -> dict:
-    """`helitune campaign` on the same settings, one worker; its tables.json."""
-    options = [arg for name, value in body["options"].items() for arg in ("--option", f"{name}={value}")]
-    command = [sys.executable, "-c", "from backend.cli import main; main()", "campaign",
-               "--algorithms", ",".join(body["algorithms"]), "--runs", str(body["runs"]),
-               "--iterations", str(body["iterations"]), "--population", str(body["population"]),
-               "--seed", str(body["seed"]), "--workers", "1", "--out", str(out), *options]
+def cli_tables(config: CampaignConfig, out: Path) -> dict:
+    """`helitune campaign` on the configuration the service stored, one worker; its tables.json."""
+    command = [sys.executable, "-c", "from backend.cli import main; main()", "campaign", *cli_arguments(config),
+               "--workers", "1", "--out", str(out)]
     done = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=REPO)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return json.loads((out / "tables.json").read_text())
@@ -104,7 +102,7 @@ def test_a_campaign_runs_as_jobs_streams_its_progress_and_its_tables_equal_the_c
     assert tables["fig8_band"]["mpso"]["runs"] == 2 and len(tables["fig8_band"]["mpso"]["mean"]) == 6
     assert tables["simulation_error"] is None
     service_only = {"fig8_band": None, "simulation_error": None}
-    assert without_timing(tables) | service_only == without_timing(cli_tables(body, tmp_path / "cli")) | service_only
+    assert without_timing(tables) | service_only == without_timing(cli_tables(config, tmp_path / "cli")) | service_only
 
     report = client.http.get(f"/api/campaigns/{created['id']}/report", params={"format": "html"})
     assert report.status_code == 200 and report.text.lower().startswith("<!doctype html>")
@@ -220,5 +218,36 @@ def test_a_restart_mid_campaign_resumes_it_to_the_end(tmp_path):
             assert "table3" not in tables and set(tables["table2"]["bests"]) == {"mpso", "pso"}
         else:
             assert report.status_code == 200 and "Table 3" in report.text
+    finally:
+        second.stop()
+
+
+def test_a_killed_service_resumes_its_campaign_to_the_tables_of_an_uninterrupted_one(tmp_path):
+    settings = make_settings(tmp_path)
+    limits = {"HELITUNE_CAMPAIGN_MAX_ACTIVE_JOBS": "2", "HELITUNE_CLIENT_MAX_ACTIVE_CAMPAIGNS": "1"}
+    body = tiny_campaign(algorithms=["pso", "de"], runs=2, iterations=150, seed=12)
+    service = ServiceProcess(settings, tmp_path / "serve.log", env=limits).start()
+    try:
+        created = create(service.client, body)
+        refused = service.client.http.post("/api/campaigns", json=body)  # one running campaign per client here
+        assert refused.status_code == 429 and "HELITUNE_CLIENT_MAX_ACTIVE_CAMPAIGNS" in refused.json()["detail"]
+        assert refused.headers["retry-after"]
+        running = wait_campaign(service.client, created["id"], lambda c: any(
+            r["status"] == "running" and r["iteration"] >= 3 for r in c["runs"]), what="a run under way")
+        assert len(running["runs"]) <= 2, "at most HELITUNE_CAMPAIGN_MAX_ACTIVE_JOBS runs exist at a time"
+    finally:
+        service.kill()  # SIGKILL: no checkpoint beyond the last one, no goodbye
+
+    second = LiveServer(settings.model_copy(update={"client_max_active_campaigns": 1})).start()
+    try:
+        final = wait_campaign(second.client, created["id"], lambda c: c["status"] != "running", timeout=300)
+        assert final["status"] == "completed" and final["completed"] == 4
+        outcomes = [a["outcome"] for r in final["runs"] for a in second.client.job(r["job_id"])["attempts"]]
+        assert "service stopped" in outcomes, outcomes
+        resumed = second.client.http.get(f"/api/campaigns/{created['id']}/tables").json()
+        again = create(second.client, body)  # the same campaign, uninterrupted
+        stream_campaign(second.client, again["id"], timeout=300)
+        uninterrupted = second.client.http.get(f"/api/campaigns/{again['id']}/tables").json()
+        assert without_timing(resumed) == without_timing(uninterrupted)
     finally:
         second.stop()

@@ -79,6 +79,12 @@ def test_launch_watch_and_read_a_campaign(page, api):
     with page.expect_download() as download:
         page.click("#cp-report-html")
     assert "Table 5" in open(download.value.path()).read()
+    # the Compare tab summarises it and leads back here
+    page.click("#tab-compare")
+    summary = page.locator("#c-campaign .campaign", has_text=f"Campaign #{campaign_id} (completed)")
+    assert "2 / 2" in summary.locator("table").inner_text()
+    summary.locator("button:has-text('Open in the Campaign tab')").click()
+    page.wait_for_selector(f"#panel-campaign:not([hidden]) #cp-view[data-campaign-id='{campaign_id}']")
     # a run's best in Tune, then in 3D
     pso_best = next(a for a in campaign["algorithms"] if a["algorithm"] == "pso")["best_job_id"]
     page.click(f"#cp-progress-table tr[data-algorithm=pso] button:has-text('Tune')")
