@@ -61,7 +61,10 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=40)
     parser.add_argument("--population", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--worker-nice", type=int, default=10,
+                        help="HELITUNE_WORKER_NICE of the service's workers (the CLI's run at 0)")
     args = parser.parse_args()
+    os.environ["HELITUNE_WORKER_NICE"] = str(args.worker_nice)  # start_service passes the environment on
     body = {"algorithms": ["pso", "de"], "runs": args.runs, "iterations": args.iterations,
             "population": args.population, "seed": 1, "options": {"t_final": 5.0}}
     with tempfile.TemporaryDirectory(prefix="bench-campaign-service-") as tmp:
@@ -79,7 +82,7 @@ def main() -> None:
             process.wait(60)
     load = os.getloadavg()
     figures = {
-        "campaign": body, "cli_seconds": cli, "service_seconds": service, "estimate_seconds": estimates,
+        "campaign": body, "worker_nice": args.worker_nice, "cli_seconds": cli, "service_seconds": service, "estimate_seconds": estimates,
         "service_over_cli": [s / c for s, c in zip(service, cli)],
         "estimate_over_service": [e / s for e, s in zip(estimates, service)],
         "median_service_over_cli": statistics.median(s / c for s, c in zip(service, cli)),

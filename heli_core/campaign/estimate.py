@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..decision import PRESETS
 from .config import CampaignConfig
 
 MEASURE_SECONDS = 0.5  # keep evaluating sample populations until this much time is measured
@@ -22,9 +23,13 @@ def evaluations(config: CampaignConfig) -> int:
 
 
 def measure_seconds_per_evaluation(config: CampaignConfig, budget: float = MEASURE_SECONDS) -> float:
-    """Seconds one candidate of this campaign's objective takes on one core: random populations
-    drawn within the first algorithm's bounds (like a first iteration), evaluated for about
-    `budget` s with numba on one thread (a worker's share when every core runs a worker)."""
+    """Seconds one candidate of this campaign's objective takes on one core, evaluated for about
+    `budget` s with numba on one thread (a worker's share when every core runs a worker).
+
+    The candidates are a stable preset of the campaign's profile, each parameter scaled by a
+    random factor in [0.9, 1.1]: they fly to t_final, as the candidates of a converging run do.
+    Random candidates from the whole box (a first iteration) diverge and stop early, and timed
+    that way a campaign measured 5-6 times longer than estimated (docs/BENCHMARKS.md)."""
     import numba
 
     threads = numba.get_num_threads()
@@ -35,14 +40,20 @@ def measure_seconds_per_evaluation(config: CampaignConfig, budget: float = MEASU
         numba.set_num_threads(threads)
 
 
+def stable_preset(profile: str) -> np.ndarray:
+    """A preset made for `profile` (else the paper model's own optimum, helitune_de)."""
+    name = next((n for n, p in PRESETS.items() if p.get("profile") == profile), "helitune_de")
+    return np.asarray(PRESETS[name]["vector"], dtype=float)
+
+
 def _measure(config: CampaignConfig, budget: float) -> float:
     problem = config.problem()
-    bounds = np.asarray(problem.bounds_for(config.algorithms[0]), dtype=float)
+    centre = stable_preset(config.profile)
     rng = np.random.default_rng(0)
-    problem(rng.uniform(bounds[:, 0], bounds[:, 1], (1, bounds.shape[0])))  # load the kernels first
+    problem(centre[None, :])  # load the kernels first
     done, started = 0, time.perf_counter()
     while done == 0 or time.perf_counter() - started < budget:
-        problem(rng.uniform(bounds[:, 0], bounds[:, 1], (config.population, bounds.shape[0])))
+        problem(centre * rng.uniform(0.9, 1.1, (config.population, centre.size)))
         done += config.population
     return (time.perf_counter() - started) / done
 
