@@ -12,9 +12,12 @@ from typing import Any
 import numpy as np
 
 from ..decision import PRESETS
+from ..options import ModelOptions
 from .config import CampaignConfig
 
-MEASURE_SECONDS = 0.5  # keep evaluating sample populations until this much time is measured
+MEASURE_SECONDS = 0.5  # keep evaluating sample candidates until this much time is measured
+MEASURE_STEPS = 20_000  # a longer simulation is timed over its first MEASURE_STEPS plant steps, then scaled
+BATCH = 4  # candidates per timed call (one thread: the batch size does not change the time per candidate)
 
 
 def evaluations(config: CampaignConfig) -> int:
@@ -46,16 +49,28 @@ def stable_preset(profile: str) -> np.ndarray:
     return np.asarray(PRESETS[name]["vector"], dtype=float)
 
 
+def plant_steps(options: ModelOptions) -> int:
+    """Plant integration steps of one simulation (a sampled controller's substeps count)."""
+    return options.n_steps * (options.plant_substeps if options.sampled else 1)
+
+
 def _measure(config: CampaignConfig, budget: float) -> float:
-    problem = config.problem()
+    """Simulations longer than MEASURE_STEPS are timed shortened (t_final cut) and scaled by the
+    steps, so a request with 2 million steps per simulation still answers in about `budget` s."""
+    options = config.model_options
+    steps = plant_steps(options)
+    scale = max(1.0, steps / MEASURE_STEPS)
+    problem = config.problem(t_final=options.t_final / scale) if scale > 1 else config.problem()
+    if scale > 1:
+        scale = steps / plant_steps(problem.options)
     centre = stable_preset(config.profile)
     rng = np.random.default_rng(0)
     problem(centre[None, :])  # load the kernels first
     done, started = 0, time.perf_counter()
     while done == 0 or time.perf_counter() - started < budget:
-        problem(centre * rng.uniform(0.9, 1.1, (config.population, centre.size)))
-        done += config.population
-    return (time.perf_counter() - started) / done
+        problem(centre * rng.uniform(0.9, 1.1, (BATCH, centre.size)))
+        done += BATCH
+    return scale * (time.perf_counter() - started) / done
 
 
 def estimate_campaign(config: CampaignConfig, parallel: int, budget: float = MEASURE_SECONDS) -> dict[str, Any]:
