@@ -71,7 +71,8 @@ class CampaignEstimate(BaseModel):
     """How long a campaign would take here, from a measurement made for this request."""
 
     evaluations: int = Field(description="runs x algorithms x iterations x population")
-    seconds_per_evaluation: float = Field(description="[s] one candidate of this objective on one core, measured now")
+    seconds_per_evaluation: float = Field(description="[s] one candidate of this objective on one core, measured now "
+                                                      "near a stable preset")
     parallel: int = Field(description="runs at once: the workers (at most HELITUNE_CAMPAIGN_MAX_ACTIVE_JOBS)")
     seconds: float = Field(description="[s] the estimated wall time, evaluations x seconds / parallel")
 

@@ -4,7 +4,7 @@ Both on 2 local worker processes, the same configuration and seeds (so the same 
 CLI in a subprocess (`helitune campaign --workers 2`), the service as `helitune serve` in a
 subprocess (POST /api/campaigns, then polled to the end). Printed: each wall time, their ratio
 (the service's cost of running runs as jobs: SQLite, events, one job created when another ends),
-and the service's estimate (POST /api/campaigns/estimate, measured before starting) over the
+and the service's estimate (POST /api/campaign-estimate, measured before starting) over the
 measured wall time. Run alternately `--repeats` times, so both paths see the machine's other load.
 
     .venv/bin/python bench/bench_campaign_service.py [--runs 3] [--iterations 40] [--population 10]
@@ -46,7 +46,7 @@ def cli_seconds(body: dict, out: Path) -> float:
 
 def service_seconds(base: str, body: dict) -> tuple[float, float]:
     """(wall time from POST to the campaign's end, the estimate asked for just before)."""
-    estimate = httpx.post(base + "/api/campaigns/estimate", json=body, timeout=60).json()["seconds"]
+    estimate = httpx.post(base + "/api/campaign-estimate", json=body, timeout=60).json()["seconds"]
     started = time.perf_counter()
     campaign = httpx.post(base + "/api/campaigns", json=body, timeout=60).json()
     while httpx.get(f"{base}/api/campaigns/{campaign['id']}", timeout=60).json()["status"] == "running":

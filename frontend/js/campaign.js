@@ -151,7 +151,7 @@ export class CampaignTab {
     this.estimateAsked = asked;
     out.textContent = "Measuring this machine's throughput…";
     try {
-      const e = await api.post("api/campaigns/estimate", body);
+      const e = await api.post("api/campaign-estimate", body);
       if (this.estimateAsked !== asked) return; // a newer form state is being estimated
       this.clearErrors();
       out.dataset.seconds = e.seconds;

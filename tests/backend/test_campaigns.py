@@ -176,13 +176,13 @@ def test_unknown_campaigns_are_404_on_every_route_and_4404_on_the_stream(client)
 
 def test_the_estimate_scales_a_measured_evaluation_to_the_whole_campaign(client):
     body = tiny_campaign(runs=25, iterations=500, population=30)
-    response = client.http.post("/api/campaigns/estimate", json=body)
+    response = client.http.post("/api/campaign-estimate", json=body)
     assert response.status_code == 200, response.text
     estimate = response.json()
     assert estimate["evaluations"] == 25 * 2 * 500 * 30
     assert estimate["seconds_per_evaluation"] > 0 and estimate["parallel"] == 2
     assert estimate["seconds"] == pytest.approx(estimate["evaluations"] * estimate["seconds_per_evaluation"] / 2)
-    assert client.http.post("/api/campaigns/estimate", json=body | {"runs": 0}).status_code == 422
+    assert client.http.post("/api/campaign-estimate", json=body | {"runs": 0}).status_code == 422
 
 
 def test_a_restart_mid_campaign_resumes_it_to_the_end(tmp_path):

@@ -40,7 +40,7 @@ def test_launch_watch_and_read_a_campaign(page, api):
     # the estimate comes from the service's measurement of this very setting, before starting
     page.wait_for_function("() => document.querySelector('#cf-estimate-text').dataset.seconds !== undefined"
                            " && document.querySelector('#cf-estimate-text').textContent.includes('96 evaluations')")
-    estimate = api.post("api/campaigns/estimate", json={"algorithms": ["mpso", "pso"], "runs": 2, "iterations": 6,
+    estimate = api.post("api/campaign-estimate", json={"algorithms": ["mpso", "pso"], "runs": 2, "iterations": 6,
                                                           "population": 4, "seed": 3, "options": SHORT}).json()
     assert estimate["evaluations"] == 2 * 2 * 6 * 4 and "Estimated time" in page.inner_text("#cf-estimate-text")
     record_points(page, "#cp-box")

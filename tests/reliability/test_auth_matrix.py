@@ -22,7 +22,7 @@ from .conftest import TOKEN
 MUST_BE_GUARDED = {("post", "/api/jobs"), ("delete", "/api/jobs/{job_id}"), ("post", "/api/simulate"),
                    ("post", "/api/viewer/load"), ("get", "/api/jobs"), ("get", "/api/jobs/{job_id}"),
                    ("get", "/api/jobs/{job_id}/history"), ("post", "/api/campaigns"),
-                   ("post", "/api/campaigns/estimate"), ("get", "/api/campaigns"),
+                   ("post", "/api/campaign-estimate"), ("get", "/api/campaigns"),
                    ("get", "/api/campaigns/{campaign_id}"), ("delete", "/api/campaigns/{campaign_id}"),
                    ("get", "/api/campaigns/{campaign_id}/tables"), ("get", "/api/campaigns/{campaign_id}/report"),
                    ("get", "/api/campaigns/{campaign_id}/bests")}

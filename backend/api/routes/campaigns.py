@@ -62,7 +62,7 @@ async def create_campaign(body: CampaignCreate, request: Request, campaigns: Cam
     return campaigns.create(config, requests, body.label, client_of(request))
 
 
-@router.post("/campaigns/estimate", response_model=CampaignEstimate, summary="How long a campaign would take",
+@router.post("/campaign-estimate", response_model=CampaignEstimate, summary="How long a campaign would take",
              description="Checks the body as POST /api/campaigns does, then times the campaign's objective on this "
                          "machine (about half a second) and scales it to the whole campaign; nothing is stored.",
              dependencies=[Depends(simulate_rate)], responses={**TOO_MANY, **TOO_LARGE})
