@@ -355,7 +355,7 @@ export class CampaignTab {
       h("p", { class: "small muted" }, `χ² = ${fmt(t7.statistic, 4)}, p = ${fmt(t7.p_value, 3)}` + (t7.note ? ` (${t7.note})` : "")),
       friedman,
       h("h3", {}, `${this.label(t6.reference)} against each (paired by run index; Mann-Whitney on all runs)`),
-      wilcoxon, note);
+      wilcoxon, ...(note ? [note] : []));
   }
 
   renderFig8(t) {

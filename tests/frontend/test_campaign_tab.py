@@ -67,6 +67,7 @@ def test_launch_watch_and_read_a_campaign(page, api):
     ranks = page.locator("#cp-friedman tbody td").all_inner_texts()
     assert [float(r) for r in ranks] == pytest.approx(tables["table7"]["mean_ranks"], rel=1e-3)
     assert "over 2 complete runs" in page.inner_text("#cp-stats")
+    assert "null" not in page.inner_text("#cp-stats") and page.locator("#cp-simulation-error").count() == 0
     wilcoxon = page.locator("#cp-wilcoxon tbody tr").first.locator("td").all_inner_texts()
     assert wilcoxon[0] == "2" and wilcoxon[4] == "2, 2", wilcoxon  # pairs n, runs (n, m)
     screenshot(page, "campaign")
