@@ -459,13 +459,44 @@ def published_bests(config: CampaignConfig, tables: dict[str, Any]) -> dict[str,
             "controllers": controllers}
 
 
-def build_report(out: Path | str, outcome_note: str = "") -> dict[str, Any]:
-    """Recompute every table and figure from the folder's runs; return the tables."""
-    out = Path(out)
-    config = load_config(out)
-    runs = load_runs(out, config)
+def robustness_figures(config: CampaignConfig, tables: dict[str, Any], results: dict) -> dict[str, go.Figure]:
+    """Figs. 4-7: the best MPSO and PSO (or the first two bests) beside the PID baseline, per scenario."""
+    bests = tables["table2"]["bests"]
+    shown = [a for a in ("mpso", "pso") if a in bests] or list(bests)[:2]
+    pid_label = PID_PRESETS[pid_preset_for(config.profile)]["label"]
+    figures = {}
+    for scenario in ROBUST_SCENARIOS:
+        runs_shown = [results[(a, scenario)] for a in shown] + [results[("pid", scenario)]]
+        names = [f"best {label(a)}" for a in shown] + [pid_label]
+        figures[scenario] = response_figure(runs_shown, names, title=f"{get_scenario(scenario).label}: best "
+                                            + " and ".join(label(a) for a in shown) + " vs PID")
+    return figures
+
+
+def render_report(config: CampaignConfig, runs: dict, outcome_note: str = "", *,
+                  title: str = "HeliTune campaign") -> dict[str, Any]:
+    """Every table, figure and the report of `runs` (as load_runs gives them), without touching the disk.
+
+    Returns {"tables": the raw tables (NaN where undefined; jsonable() makes them JSON-safe),
+    "markdown": report.md, "html": report.html (self-contained: figures inline),
+    "bests": published_bests(), "figures": {"fig8": Figure, "robustness_<scenario>": Figure}}.
+    The service and the CLI both render through here.
+    """
     tables = compute_tables(config, runs)
     results = simulation_tables(config, tables)
+    figures = {"fig8": fig8(config, tables),
+               **{f"robustness_{s}": f for s, f in robustness_figures(config, tables, results).items()}}
+    blocks = _blocks(config, tables, outcome_note)
+    return {"tables": tables, "markdown": _md(blocks), "html": _html(blocks, title),
+            "bests": published_bests(config, tables), "figures": figures}
+
+
+def build_report(out: Path | str, outcome_note: str = "") -> dict[str, Any]:
+    """Recompute every table and figure from the folder's runs, write them; return the tables."""
+    out = Path(out)
+    config = load_config(out)
+    rendered = render_report(config, load_runs(out, config), outcome_note, title=f"HeliTune campaign {out.name}")
+    tables = rendered["tables"]
     write_json_atomic(out / "tables.json", _jsonable(tables))
     tdir = out / "tables"
     bests = tables["table2"]["bests"]
@@ -478,19 +509,17 @@ def build_report(out: Path | str, outcome_note: str = "") -> dict[str, Any]:
                                               zip(tables["table7"]["algorithms"], tables["table7"]["mean_ranks"])])
     _write_csv(tdir / "robustness.csv", tables["robustness"])
     _write_csv(tdir / "step_check.csv", tables["step_check"])
-    write_json_atomic(out / "bests.json", _jsonable(published_bests(config, tables)))
-    fig8(config, tables).write_html(out / "fig8_rmse_evolution.html", include_plotlyjs="directory")
-    shown = [a for a in ("mpso", "pso") if a in bests] or list(bests)[:2]
+    write_json_atomic(out / "bests.json", _jsonable(rendered["bests"]))
+    rendered["figures"]["fig8"].write_html(out / "fig8_rmse_evolution.html", include_plotlyjs="directory")
     for scenario in ROBUST_SCENARIOS:
-        runs_shown = [results[(a, scenario)] for a in shown] + [results[("pid", scenario)]]
-        names = [f"best {label(a)}" for a in shown] + [PID_PRESETS[pid_preset_for(config.profile)]["label"]]
-        response_figure(runs_shown, names, title=f"{get_scenario(scenario).label}: best "
-                        + " and ".join(label(a) for a in shown) + " vs PID").write_html(
-            out / f"robustness_{scenario}.html", include_plotlyjs="directory")
-    blocks = _blocks(config, tables, outcome_note)
-    (out / "report.md").write_text(_md(blocks))
-    (out / "report.html").write_text(_html(blocks, f"HeliTune campaign {out.name}"))
+        rendered["figures"][f"robustness_{scenario}"].write_html(out / f"robustness_{scenario}.html",
+                                                                 include_plotlyjs="directory")
+    (out / "report.md").write_text(rendered["markdown"])
+    (out / "report.html").write_text(rendered["html"])
     return tables
 
 
-__all__ = ["build_report", "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]
+jsonable = _jsonable
+
+
+__all__ = ["build_report", "render_report", "jsonable", "robustness_figures", "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]
