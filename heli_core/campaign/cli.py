@@ -3,7 +3,11 @@
     helitune campaign --runs 25 --iterations 500 --algorithms all [--population 30] [--seed 0]
         [--bound-policy paper] [--robust] [--step-check] [--scenario nominal] [--option name=value ...]
         [--hyperparameter mpso.elimination_period=40 ...] [--out results/NAME] [--workers N]
-        [--scheduler tcp://host:8786] [--quick] [--report-only]
+        [--scheduler tcp://host:8786] [--quick] [--report-only] [--extend] [--alpha 0.05]
+
+A results folder remembers its campaign (campaign.json): rerunning into it with other
+settings is refused; ``--extend`` adds runs or algorithms to it and drops none;
+``--report-only`` rebuilds the report from the folder's own settings.
 
 ``--quick``: 3 runs x 20 iterations x population 10 of every chosen algorithm, the model
 unchanged (T = 20 s, dt = 1 ms); about a minute on two cores. Explicit --runs, --iterations
@@ -13,11 +17,13 @@ or --population override it.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
 from ..cli import CliInputError, parse_option_pairs
 from .config import QUICK, CampaignConfig, parse_algorithms
+from .runner import load_config, stray_runs
 
 DEFAULTS = {"runs": 25, "iterations": 500, "population": 30}
 
@@ -49,27 +55,37 @@ def default_out(config: CampaignConfig) -> Path:
     return Path("results") / f"{kind}-r{config.runs}-i{config.iterations}-p{config.population}-s{config.seed}"
 
 
+def stray_note(out: Path, config: CampaignConfig) -> str:
+    """A sentence for the report (and stderr) when run files lie outside the folder's plan."""
+    stray = stray_runs(out, config)
+    if not stray:
+        return ""
+    note = (f"{len(stray)} finished run file(s) in {out / 'runs'} lie outside this campaign's plan "
+            f"(e.g. {stray[0]}) and are not counted here; --extend with more --runs or --algorithms takes them in.")
+    print(f"note: {note}", file=sys.stderr, flush=True)
+    return note
+
+
 def cmd_campaign(args: argparse.Namespace) -> int:
     from ..executors import make_executor
-    from .report import build_report
+    from .report import ReportOptions, build_report
     from .runner import prepare_folder, run_campaign
 
     if args.workers is not None and args.workers < 1:
         raise CliInputError(f"workers: must be at least 1, got {args.workers}")
     if args.checkpoint_seconds <= 0:
         raise CliInputError(f"checkpoint-seconds: must be positive, got {args.checkpoint_seconds}")
-    if args.report_only:  # the folder's own campaign.json decides; the size flags are ignored
-        from .runner import load_config
-
+    options = ReportOptions(alpha=args.alpha, claim_test=args.claim_test)
+    if args.report_only:  # the folder's own campaign.json decides; the size flags are ignored, nothing shrinks
         out = Path(args.out) if args.out else default_out(config_from_args(args))
-        load_config(out)
-        build_report(out)
+        build_report(out, outcome_note=stray_note(out, load_config(out)), options=options)
         print(f"report: {out / 'report.md'} and {out / 'report.html'}", flush=True)
         return 0
     config = config_from_args(args)
     out = Path(args.out) if args.out else default_out(config)
-    note, code = "", 0
-    prepare_folder(config, out)  # a folder holding another campaign is refused before any worker starts
+    code = 0
+    # a folder holding another campaign is refused before any worker starts; --extend grows it
+    config = prepare_folder(config, out, extend=args.extend)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local workers"
     print(f"campaign {out}: {len(config.algorithms)} algorithms x {config.runs} runs, "
           f"{config.iterations} iterations x population {config.population}, on {where}", flush=True)
@@ -77,11 +93,12 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         outcome = run_campaign(config, out, executor, checkpoint_seconds=args.checkpoint_seconds)
     print(f"{len(outcome.completed)} runs completed, {len(outcome.skipped)} kept, {len(outcome.failed)} failed "
           f"in {outcome.wall_seconds:.0f} s", flush=True)
+    note = stray_note(out, config)
     if outcome.failed or outcome.interrupted:
         note = (f"Incomplete: {len(outcome.failed)} runs failed"
-                f"{' and the campaign was interrupted' if outcome.interrupted else ''}.")
+                f"{' and the campaign was interrupted' if outcome.interrupted else ''}. {note}").strip()
         code = 1
-    build_report(out, outcome_note=note)
+    build_report(out, outcome_note=note, options=options)
     print(f"report: {out / 'report.md'} and {out / 'report.html'}", flush=True)
     return code
 
@@ -120,5 +137,13 @@ def add_campaign_command(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true",
                    help=f"{QUICK['runs']} runs x {QUICK['iterations']} iterations x population {QUICK['population']}")
     p.add_argument("--checkpoint-seconds", type=float, default=30.0, help="solver checkpoint period (default 30)")
-    p.add_argument("--report-only", action="store_true", help="rebuild the tables and report from the folder")
+    p.add_argument("--report-only", action="store_true",
+                   help="rebuild the tables and report from the folder's own campaign.json (size flags ignored)")
+    p.add_argument("--extend", action="store_true",
+                   help="grow the campaign in --out: add runs (--runs above its count) or algorithms, drop none")
+    p.add_argument("--alpha", type=float, default=0.05,
+                   help="significance level of the report's claims (default 0.05)")
+    p.add_argument("--claim-test", default="mann_whitney", choices=("mann_whitney", "wilcoxon"),
+                   help="test of the report's two-algorithm claims: mann_whitney (independent runs, default) "
+                        "or wilcoxon (paired by run index, as the paper's Table 6)")
     p.set_defaults(func=cmd_campaign)

@@ -155,6 +155,19 @@ class CampaignConfig:
             raise CampaignConfigError(unknown[0], "unknown campaign setting")
         return cls(**data)
 
+    def plan_differences(self, previous: "CampaignConfig") -> list[str]:
+        """The plan fields (runs, algorithms) in which these settings differ from `previous`."""
+        return [name for name in ("runs", "algorithms") if getattr(self, name) != getattr(previous, name)]
+
+    def extended(self, previous: "CampaignConfig") -> "CampaignConfig":
+        """`previous` grown by these settings: the larger run count and every algorithm of both
+        (the folder's first, in its order); never fewer runs or algorithms than `previous`.
+        Raises, like check_resumable, when a setting that changes the runs differs."""
+        self.check_resumable(previous)
+        algorithms = tuple(dict.fromkeys((*previous.algorithms, *self.algorithms)))
+        return replace(previous, runs=max(self.runs, previous.runs), algorithms=algorithms,
+                       hyperparameters={**self.hyperparameters, **previous.hyperparameters})
+
     def check_resumable(self, previous: "CampaignConfig") -> None:
         """Raise if a folder holding `previous` cannot be resumed with these settings."""
         for name in RESUME_FIELDS:

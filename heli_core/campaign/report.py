@@ -12,8 +12,12 @@
     tables/step_check.csv       every best's cost at dt and dt/2
     fig8_rmse_evolution.html    Fig. 8: median (and mean) best-so-far RMSE per iteration, log y
     robustness_<scenario>.html  Figs. 4-7: best MPSO and best PSO beside the PID baseline
-    report.md, report.html      our numbers beside the paper's, and what holds
+    report.md, report.html      our numbers beside the paper's, and what holds (report.html is
+                                self-contained: plotly.js and every figure inline)
 
+``render_report(config, runs)`` computes the same without touching the disk (the service
+renders through it). A claim "holds" only when its test is significant at the run count
+(``ReportOptions``: alpha, the test); a diverged run is reported as diverged, not as an RMSE.
 The paper's numbers appear here only as the labelled "paper" columns of the report.
 """
 
@@ -23,6 +27,7 @@ import csv
 import html
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -30,17 +35,19 @@ import numpy as np
 import plotly.graph_objects as go
 
 from ..decision import PARAM_NAMES, PRESETS
+from ..kernel import DIVERGED_COST
 from ..optimize import REGISTRY
 from ..plots import response_figure
+from ..options import PROFILES
 from ..problem import ROBUST_SCENARIOS
 from ..scenarios import get_scenario
 from ..pid import PID_PARAM_NAMES, PID_PRESETS, pid_preset_for
 from ..simulate import PID_PRESET_NAME, simulate
 from . import stats
-from .config import CampaignConfig
+from .config import CampaignConfig, CampaignConfigError
 from .runner import load_config, load_runs, write_json_atomic
 
-STEP_TOLERANCE = 1e-3  # PAPER_NOTES: a best whose cost moves more than this at dt/2 is a bad one
+STEP_TOLERANCE = 1e-3  # docs/PAPER.md: a best whose cost moves more than this at dt/2 is a bad one
 
 # The paper's values, shown only as the report's "paper" columns (section 5, 5.1).
 PAPER_TABLE5 = {  # best, mean, elapsed [min]
@@ -93,19 +100,33 @@ def _mean_curve(records: list[dict], n: int, agg: Callable = np.median) -> list[
     return agg(curves, axis=0).tolist() if curves.size else []
 
 
+def diverged_cost(config: CampaignConfig) -> float:
+    """The lowest final cost that means "diverged": the kernel's penalty (DIVERGED_COST and up),
+    divided by the number of scenarios when the robust cost is their mean (one diverged
+    scenario is enough). No bounded run's RMSE comes near it."""
+    return DIVERGED_COST / len(ROBUST_SCENARIOS) if config.robust and config.robust_aggregate == "mean" \
+        else DIVERGED_COST
+
+
+def _table5_row(alg: str, records: list[dict], floor: float, best_run: int) -> dict[str, Any]:
+    costs = [rec["best_cost"] for rec in records]
+    bounded = [c for c in costs if c < floor]
+    return {"algorithm": alg, **stats.summary(costs),
+            "diverged_runs": len(costs) - len(bounded),
+            "mean_bounded": float(np.mean(bounded)) if bounded else math.nan,
+            "elapsed_mean_s": float(np.mean([rec["elapsed"] for rec in records])),
+            "nfev_mean": float(np.mean([rec["nfev"] for rec in records])),
+            "best_run": best_run}
+
+
 def compute_tables(config: CampaignConfig, runs: dict) -> dict[str, Any]:
+    """Tables 2, 5, 6, 7 and Fig. 8's curves from the finished runs (no simulation)."""
     by_alg = _by_algorithm(config, runs)
     algs = [a for a in config.algorithms if by_alg[a]]
     bests = {a: min(by_alg[a], key=lambda rec: rec["best_cost"]) for a in algs}
-    tables: dict[str, Any] = {"config": config.to_dict(), "runs_found": {a: len(by_alg[a]) for a in config.algorithms}}
-
-    tables["table5"] = [
-        {"algorithm": a, **stats.summary([rec["best_cost"] for rec in by_alg[a]]),
-         "elapsed_mean_s": float(np.mean([rec["elapsed"] for rec in by_alg[a]])),
-         "nfev_mean": float(np.mean([rec["nfev"] for rec in by_alg[a]])),
-         "best_run": bests[a]["run"]}
-        for a in algs
-    ]
+    tables: dict[str, Any] = {"config": config.to_dict(), "runs_found": {a: len(by_alg[a]) for a in config.algorithms},
+                              "diverged_cost": diverged_cost(config)}
+    tables["table5"] = [_table5_row(a, by_alg[a], tables["diverged_cost"], bests[a]["run"]) for a in algs]
     tables["table2"] = {"parameters": list(PARAM_NAMES),
                         "bests": {a: {"run": bests[a]["run"], "seed": bests[a]["seed"], "rmse": bests[a]["best_cost"],
                                       "params": bests[a]["params"]} for a in algs}}
@@ -177,7 +198,8 @@ def simulation_tables(config: CampaignConfig, tables: dict[str, Any]) -> dict[st
             })
     tables["robustness"] = robustness
     tables["table3"] = [{"controller": r["controller"], "label": r["label"], "rmse": r["rmse"], "iacs": r["iacs"],
-                         "peak_demand": r["peak_demand"], "saturated": r["saturated"]}
+                         "peak_demand": r["peak_demand"], "saturated": r["saturated"], "diverged": r["diverged"],
+                         "t_end": r["t_end"]}
                         for r in robustness if r["scenario"] == "nominal"]
     step = []
     if algs:
@@ -217,38 +239,138 @@ def _color(k: int) -> str:
 
 # --------------------------------------------------------------------------- the report
 
+CLAIM_TESTS = ("mann_whitney", "wilcoxon")
+TEST_NAMES = {"mann_whitney": "one-sided Mann-Whitney U test", "wilcoxon": "one-sided Wilcoxon signed-rank test "
+                                                                           "paired by run index"}
 
-def _claims(config: CampaignConfig, tables: dict[str, Any]) -> list[str]:
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """How the report judges a claim (docs/MODEL.md, "Report"): a claim holds only when its
+    one-sided test gives p < alpha at the campaign's run count.
+
+    claim_test: "mann_whitney" (default: runs of two algorithms are independent samples) or
+    "wilcoxon" (pairs run r of each, as the paper's Table 6 does).
+    """
+
+    alpha: float = 0.05
+    claim_test: str = "mann_whitney"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.alpha, bool) or not isinstance(self.alpha, (int, float)) or not 0 < self.alpha < 1:
+            raise CampaignConfigError("alpha", f"must be a number between 0 and 1 (exclusive), got {self.alpha!r}")
+        if self.claim_test not in CLAIM_TESTS:
+            raise CampaignConfigError("claim_test", f"must be one of {list(CLAIM_TESTS)}, got {self.claim_test!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"alpha": float(self.alpha), "claim_test": self.claim_test}
+
+
+def plural(n: int, noun: str) -> str:
+    """'1 run', '3 runs'."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def count_phrase(k: int, n: int, noun: str) -> str:
+    """k of n as words: 'none of the 8 algorithms', 'both algorithms', 'all 8 algorithms', '3 of the 8 algorithms'."""
+    if n == 1:
+        return f"the one {noun}" if k == 1 else f"no {noun} (1 tried)"
+    if k == 0:
+        return f"none of the {n} {noun}s"
+    if k == n:
+        return f"both {noun}s" if n == 2 else f"all {n} {noun}s"
+    return f"{k} of the {n} {noun}s"
+
+
+def fmt_cost(value: Any, floor: float, digits: int = 4) -> str:
+    """A final cost, or "diverged" when it is the divergence penalty (never shown as an RMSE)."""
+    if isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value >= floor:
+        return "diverged"
+    return fmt(value, digits)
+
+
+def fmt_simulated(row: dict[str, Any], key: str = "rmse", digits: int = 4) -> str:
+    """A simulated run's RMSE, or where it diverged."""
+    return f"diverged at t = {row['t_end']:.2f} s" if row["diverged"] else fmt(row[key], digits)
+
+
+def _sizes(na: int, nb: int) -> str:
+    return f"n = {na}" if na == nb else f"n = {na} and {nb}"
+
+
+def judge(p: float, n_text: str, test: str, options: ReportOptions, min_p: float = 0.0) -> tuple[bool, str]:
+    """(significant, the verdict with its test and p): "holds" only at p < alpha. `min_p`: the
+    smallest p the test can give at this run count, said when it cannot reach alpha."""
+    if not math.isfinite(p):
+        return False, f"not testable at {n_text} ({test}: every pair tied or too few runs)"
+    if p < options.alpha:
+        return True, f"holds ({test}, p = {fmt(p)} < alpha = {options.alpha:g}, {n_text})"
+    floor = f"; at {n_text} it cannot go below p = {fmt(min_p)}" if min_p >= options.alpha else ""
+    return False, f"not significant at {n_text} ({test}, p = {fmt(p)} >= alpha = {options.alpha:g}{floor})"
+
+
+def _pair_test(row: dict[str, Any], t5: dict[str, dict], options: ReportOptions) -> tuple[bool, str]:
+    """The verdict on "the reference's final cost is lower than the other's" for one Table 6 row."""
+    if options.claim_test == "wilcoxon":
+        n = row["wilcoxon_n_nonzero"]
+        return judge(row["wilcoxon_p_less"], f"n = {plural(row['wilcoxon_n'], 'pair')}", TEST_NAMES["wilcoxon"],
+                     options, 0.5 ** n if n else 1.0)
+    na, nb = t5[row["reference"]]["n"], t5[row["other"]]["n"]
+    return judge(row["mannwhitney_p_less"], _sizes(na, nb), TEST_NAMES["mann_whitney"], options,
+                 1.0 / math.comb(na + nb, na))
+
+
+def _mean_text(row: dict[str, Any], floor: float) -> str:
+    if row["diverged_runs"]:
+        bounded = row["n"] - row["diverged_runs"]
+        return (f"{label(row['algorithm'])} {fmt(row['mean_bounded'])} over its {plural(bounded, 'bounded run')} "
+                f"({row['diverged_runs']} of {row['n']} diverged)")
+    return f"{label(row['algorithm'])} {fmt(row['mean'])} over {plural(row['n'], 'run')}"
+
+
+def _claims(config: CampaignConfig, tables: dict[str, Any], options: ReportOptions) -> list[str]:
     t5 = {row["algorithm"]: row for row in tables["table5"]}
     rob = {(r["controller"], r["scenario"]): r for r in tables["robustness"]}
+    floor = tables["diverged_cost"]
+    rows = {r["other"]: r for r in tables["table6"]["rows"]}
+    reference = tables["table6"]["reference"]
     out = []
-    if "mpso" in t5 and "pso" in t5:
+    if reference == "mpso" and "pso" in rows:
+        _, verdict = _pair_test(rows["pso"], t5, options)
         m, p = t5["mpso"], t5["pso"]
-        holds = m["mean"] <= p["mean"]
-        row = next((r for r in tables["table6"]["rows"] if r["other"] == "pso"), None)
-        test = ""
-        if row:
-            test = (f" Wilcoxon (paired by run index, n = {row['wilcoxon_n']}): one-sided p = "
-                    f"{fmt(row['wilcoxon_p_less'])}; Mann-Whitney one-sided p = {fmt(row['mannwhitney_p_less'])}.")
-        out.append(f"**MPSO vs PSO, mean final RMSE over runs: {'holds' if holds else 'does not hold'}** "
-                   f"(MPSO {fmt(m['mean'])} over {m['n']} runs, PSO {fmt(p['mean'])} over {p['n']}).{test}")
+        out.append(f"**MPSO's final cost is lower than PSO's: {verdict}.** Means: {_mean_text(m, floor)}; "
+                   f"{_mean_text(p, floor)}.")
+    others = [r for r in tables["table6"]["rows"] if not (reference == "mpso" and r["other"] == "pso")]
+    if others:
+        verdicts = [(r["other"], *_pair_test(r, t5, options)) for r in others]
+        out.append(f"**{label(reference)}'s final cost lower than each other algorithm's:** "
+                   + "; ".join(f"{label(o)}: {v}" for o, _, v in verdicts) + ".")
+    t7 = tables["table7"]
+    if len(t7["algorithms"]) >= 3 and t7["blocks"]:
+        _, verdict = judge(t7["p_value"], f"n = {plural(len(t7['blocks']), 'complete run')}",
+                           f"Friedman test over {len(t7['algorithms'])} algorithms", options)
+        lowest = t7["algorithms"][int(np.argmin(t7["mean_ranks"]))]
+        out.append(f"**The algorithms' final costs differ: {verdict}.** Lowest mean rank: {label(lowest)} "
+                   f"({fmt(min(t7['mean_ranks']), 3)}).")
     pid = rob.get(("pid", "nominal"))
     if pid:
-        better = [a for a in tables["table2"]["bests"] if rob[(a, "nominal")]["rmse"] < pid["rmse"]]
-        out.append(f"**Optimized fuzzy vs PID baseline (nominal RMSE {fmt(pid['rmse'])}):** the best run of "
-                   f"{len(better)} of {len(tables['table2']['bests'])} algorithms beats it"
-                   + (f" ({', '.join(label(a) for a in better)})" if better else "") + ".")
+        algs = list(tables["table2"]["bests"])
+        better = [a for a in algs if not rob[(a, "nominal")]["diverged"] and rob[(a, "nominal")]["rmse"] < pid["rmse"]]
+        out.append(f"**Optimized fuzzy vs PID baseline (nominal RMSE {fmt_simulated(pid)}):** the best run beats "
+                   f"it for {count_phrase(len(better), len(algs), 'algorithm')}"
+                   + (f" ({', '.join(label(a) for a in better)})" if better and len(better) < len(algs) else "")
+                   + ". One best run against one baseline: a measurement, not a test.")
     for alg in ("mpso", "pso"):
         if (alg, "nominal") not in rob:
             continue
         cases = [rob[(alg, s)] for s in ROBUST_SCENARIOS if s != "nominal"]
         bounded = [c for c in cases if not c["diverged"]]
+        angles = [max(c["max_abs_eps"], c["max_abs_psi"], c["max_abs_theta"]) for c in bounded]
         out.append(f"**Best {label(alg)} under mass x0.5, mass x1.5 and the disturbances:** bounded (no divergence) "
-                   f"in {len(bounded)} of {len(cases)}; RMSE " + ", ".join(
-                       f"{get_scenario(c['scenario']).label} {fmt(c['rmse'])}" for c in cases)
-                   + f" (nominal {fmt(rob[(alg, 'nominal')]['rmse'])}); largest |angle| "
-                   + fmt(max(max(c['max_abs_eps'], c['max_abs_psi'], c['max_abs_theta']) for c in cases), 3)
-                   + " rad.")
+                   f"in {count_phrase(len(bounded), len(cases), 'case')}; RMSE " + ", ".join(
+                       f"{get_scenario(c['scenario']).label} {fmt_simulated(c)}" for c in cases)
+                   + f" (nominal {fmt_simulated(rob[(alg, 'nominal')])})"
+                   + (f"; largest |angle| of the bounded cases {fmt(max(angles), 3)} rad." if angles else "."))
     flagged = [r["algorithm"] for r in tables["step_check"] if r["step_dependent"]]
     out.append("**Step size:** " + (
         f"the best of {', '.join(label(a) for a in flagged)} changes by more than {STEP_TOLERANCE:g} at dt/2: "
@@ -271,35 +393,52 @@ def _loop_description(opts) -> str:
     return f"continuous controller, {opts.integrator} at dt = {opts.dt:g} s"
 
 
-def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str) -> list[tuple]:
+def _profile_text(config: CampaignConfig) -> str:
+    profile = PROFILES[config.profile]
+    return f"`{config.profile}`, {profile.label}. {profile.description}"
+
+
+def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str, options: ReportOptions,
+            figures: dict[str, go.Figure]) -> list[tuple]:
     B: list[tuple] = []
     opts = config.model_options
-    B.append(("h", 1, f"Campaign report: {config.runs} runs x {len(config.algorithms)} algorithms"))
+    floor = tables["diverged_cost"]
+    B.append(("h", 1, f"Campaign report: {plural(config.runs, 'run')} x {plural(len(config.algorithms), 'algorithm')}"))
+    B.append(("p", f"**Model profile:** {_profile_text(config)} Model options changed from the defaults: "
+                   f"{changed_options(config)} ({_loop_description(opts)}, T = {opts.t_final:g} s)."))
+    B.append(("p", f"**Cost of a candidate:** {config.cost_description}. A final cost of {floor:g} or more is the "
+                   f"divergence penalty (the closed loop left the safe envelope), shown as *diverged*, never as an "
+                   f"RMSE."))
+    B.append(("p", f"**Claims:** each claim below names its test and counts only when p < alpha = "
+                   f"{options.alpha:g} at the campaign's run count; comparisons of two algorithms use the "
+                   f"{TEST_NAMES[options.claim_test]} (report options `alpha`, `claim_test`; docs/MODEL.md)."))
     B.append(("p", f"Configuration: population {config.population}, {config.iterations} iterations, "
                    f"campaign seed {config.seed}, bound policy `{config.bound_policy}`, scenario "
-                   f"`{config.scenario}`{' (robust)' if config.robust else ''}, model profile "
-                   f"`{config.profile}`, model options {changed_options(config)} "
-                   f"({_loop_description(opts)}, T = {opts.t_final:g} s). "
-                   f"Cost of a candidate: {config.cost_description}. "
+                   f"`{config.scenario}`{' (robust)' if config.robust else ''}. "
                    f"Runs found: " + ", ".join(f"{label(a)} {n}" for a, n in tables["runs_found"].items())
                    + f". {outcome_note}"))
     B.append(("p", "The paper's numbers (MATLAB, 25 runs x 500 iterations, population 30) are shown in the "
                    "columns marked *paper* for comparison only; nobody has reproduced them from the print "
-                   "(docs/MODEL.md, PAPER_NOTES.md), and our model fills the paper's gaps with documented options."))
+                   "(docs/PAPER.md), and our model fills the paper's gaps with documented options (docs/MODEL.md)."))
     B.append(("h", 2, "What holds"))
-    B.append(("list", _claims(config, tables)))
+    B.append(("list", _claims(config, tables, options)))
 
-    B.append(("h", 2, "Table 5: final RMSE per algorithm"))
+    B.append(("h", 2, "Table 5: final cost per algorithm"))
+    B.append(("p", "Mean and std include a diverged run's penalty (what the optimizer saw); the *mean of bounded "
+                   "runs* leaves them out."))
     rows = []
     for r in tables["table5"]:
         paper = PAPER_TABLE5.get(r["algorithm"], (None, None, None))
-        rows.append([label(r["algorithm"]), r["n"], fmt(r["best"]), fmt(r["mean"]), fmt(r["std"]), fmt(r["median"]),
-                     fmt(r["worst"]), fmt(r["elapsed_mean_s"], 1), fmt(r["nfev_mean"], 0), fmt(paper[0]),
-                     fmt(paper[1]), fmt(paper[2])])
-    B.append(("table", ["algorithm", "runs", "best", "mean", "std", "median", "worst", "mean elapsed [s]",
-                        "mean nfev", "paper best", "paper mean", "paper elapsed [min]"], rows))
+        rows.append([label(r["algorithm"]), r["n"], r["diverged_runs"], fmt_cost(r["best"], floor),
+                     fmt(r["mean"]), fmt(r["mean_bounded"]), fmt(r["std"]), fmt_cost(r["median"], floor),
+                     fmt_cost(r["worst"], floor), fmt(r["elapsed_mean_s"], 1), fmt(r["nfev_mean"], 0),
+                     fmt(paper[0]), fmt(paper[1]), fmt(paper[2])])
+    B.append(("table", ["algorithm", "runs", "diverged", "best", "mean", "mean of bounded runs", "std", "median",
+                        "worst", "mean elapsed [s]", "mean nfev", "paper best", "paper mean", "paper elapsed [min]"],
+              rows))
 
     t6 = tables["table6"]
+    t5 = {row["algorithm"]: row for row in tables["table5"]}
     B.append(("h", 2, f"Table 6: Wilcoxon signed-rank, {label(t6['reference']) if t6['reference'] else '-'} against each"))
     B.append(("p", "Paired samples: the final best cost of run r of each algorithm, for every run index r that "
                    "both finished. Runs of different algorithms share no seed or initial population, so this "
@@ -310,14 +449,18 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str) -
                    "The paper's statistics (up to 18826) exceed the largest possible for 25 pairs (325), so it "
                    "cannot have paired 25 final costs; the *curve* columns pair the mean best-so-far curves "
                    "over the iterations instead, one guess at what it did."))
-    rows = [[f"{label(r['reference'])} vs {label(r['other'])}", r["wilcoxon_n"], fmt(r["wilcoxon_statistic"], 1),
+    rows = [[f"{label(r['reference'])} vs {label(r['other'])}", r["wilcoxon_n"],
+             f"{t5[r['reference']]['n']} and {t5[r['other']]['n']}", fmt(r["wilcoxon_statistic"], 1),
              fmt(r["wilcoxon_w_plus"], 1), fmt(r["wilcoxon_p_two_sided"]), fmt(r["wilcoxon_p_less"]),
-             fmt(r["mannwhitney_p_less"]), fmt(r.get("curve_statistic"), 1), fmt(r.get("curve_p_two_sided")),
+             fmt(r["mannwhitney_p_less"]), "yes" if _pair_test(r, t5, options)[0] else "no",
+             fmt(r.get("curve_statistic"), 1), fmt(r.get("curve_p_two_sided")),
              fmt(PAPER_TABLE6.get(r["other"]) if r["reference"] == "mpso" else None, 1),
              "0.00" if r["reference"] == "mpso" and r["other"] in PAPER_TABLE6 else ""]
             for r in t6["rows"]]
-    B.append(("table", ["comparison", "pairs", "statistic", "W+", "p two-sided", "p one-sided",
-                        "Mann-Whitney p one-sided", "curve statistic", "curve p", "paper statistic", "paper p"], rows))
+    B.append(("table", ["comparison", "pairs", "runs (Mann-Whitney)", "statistic", "W+", "p two-sided",
+                        "p one-sided", "Mann-Whitney p one-sided",
+                        f"significant ({options.claim_test.replace('_', '-')}, alpha {options.alpha:g})",
+                        "curve statistic", "curve p", "paper statistic", "paper p"], rows))
 
     t7 = tables["table7"]
     B.append(("h", 2, "Table 7: Friedman mean ranks (1 = best)"))
@@ -336,36 +479,39 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str) -
     rows = [[n, *[fmt(bests[a]["params"][n], 3) for a in bests],
              *[fmt(float(PRESETS[PAPER_PRESET[a]]["vector"][i]), 2) for a in paper_cols]]
             for i, n in enumerate(PARAM_NAMES)]
-    rows.append(["RMSE", *[fmt(bests[a]["rmse"]) for a in bests], *[fmt(PAPER_TABLE2_RMSE[a], 3) for a in paper_cols]])
+    rows.append(["cost", *[fmt_cost(bests[a]["rmse"], floor) for a in bests],
+                 *[fmt(PAPER_TABLE2_RMSE[a], 3) for a in paper_cols]])
     B.append(("p", "Centres are magnitudes (c_NL = -value, c_PL = +value; the print's c_PL = -c_NM read as -c_NL)."))
     B.append(("table", header, rows))
 
     B.append(("h", 2, "Table 3: IACS (eq. 21) of the bests, nominal scenario"))
     B.append(("table", ["controller", "RMSE", "IACS", "peak demanded rotor thrust [N]", "saturated",
                         "paper IACS"],
-              [[r["label"], fmt(r["rmse"]), fmt(r["iacs"], 3), fmt(r["peak_demand"], 2), fmt(r["saturated"], 4),
+              [[r["label"], fmt_simulated(r), fmt(r["iacs"], 3), fmt(r["peak_demand"], 2), fmt(r["saturated"], 4),
                 fmt(PAPER_TABLE3.get(r["controller"]), 3)] for r in tables["table3"]]))
 
     B.append(("h", 2, "Robustness (Figs. 5-7): every best on the four scenarios"))
     B.append(("p", "Bounded = the run did not diverge (roll/yaw within the divergence angle, finite states); "
-                   "the last column is the largest tracking error over the final 2 s. Figures: "
-                   + ", ".join(f"[{s}](robustness_{s}.html)" for s in ROBUST_SCENARIOS) + "."))
+                   "the last column is the largest tracking error over the final 2 s."))
     B.append(("table", ["controller", "scenario", "RMSE", "RMSE, plant step halved", "IACS", "peak demand [N]",
                         "bounded", "max abs eps", "max abs psi", "max abs theta", "final abs error"],
-              [[r["label"], r["scenario"], fmt(r["rmse"]), fmt(r["rmse_refined"], 9), fmt(r["iacs"], 2),
-                fmt(r["peak_demand"], 2), fmt(not r["diverged"]),
+              [[r["label"], r["scenario"], fmt_simulated(r), fmt(r["rmse_refined"], 9) if not r["diverged"] else "",
+                fmt(r["iacs"], 2), fmt(r["peak_demand"], 2), fmt(not r["diverged"]),
                 fmt(r["max_abs_eps"], 3), fmt(r["max_abs_psi"], 3), fmt(r["max_abs_theta"], 3),
                 fmt(r["final_abs_error"], 4)] for r in tables["robustness"]]))
+    for scenario in ROBUST_SCENARIOS:
+        B.append(("figure", f"robustness_{scenario}", figures[f"robustness_{scenario}"],
+                  f"Figure: {get_scenario(scenario).label}"))
 
     B.append(("h", 2, "Step-size check"))
     B.append(("p", f"Each best's campaign cost recomputed at dt and dt/2; flagged when it moves by more than "
-                   f"{STEP_TOLERANCE:g} (PAPER_NOTES: optimizers exploit integration error)."))
+                   f"{STEP_TOLERANCE:g} (docs/PAPER.md: optimizers exploit integration error)."))
     B.append(("table", ["algorithm", "cost at dt", "cost at dt/2", "difference", "step-dependent"],
-              [[label(r["algorithm"]), fmt(r["cost_dt"], 6), fmt(r["cost_dt_half"], 6), fmt(r["difference"], 6),
-                fmt(r["step_dependent"])] for r in tables["step_check"]]))
+              [[label(r["algorithm"]), fmt_cost(r["cost_dt"], floor, 6), fmt_cost(r["cost_dt_half"], floor, 6),
+                fmt(r["difference"], 6), fmt(r["step_dependent"])] for r in tables["step_check"]]))
     B.append(("h", 2, "Fig. 8"))
-    B.append(("p", "[RMSE evolution](fig8_rmse_evolution.html): median over runs of the best-so-far RMSE per "
-                   "iteration (means: click the legend), log scale."))
+    B.append(("p", "Median over runs of the best-so-far cost per iteration (means: click the legend), log scale."))
+    B.append(("figure", "fig8_rmse_evolution", figures["fig8"], "Fig. 8: RMSE evolution"))
     return B
 
 
@@ -383,6 +529,8 @@ def _md(blocks: list[tuple]) -> str:
             lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
             lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
             out.append("\n".join(lines))
+        elif block[0] == "figure":  # build_report writes it beside report.md
+            out.append(f"[{block[3]}]({block[1]}.html)")
     return "\n\n".join(out) + "\n"
 
 
@@ -397,7 +545,9 @@ def _inline_html(text: str) -> str:
 
 
 def _html(blocks: list[tuple], title: str) -> str:
+    """One self-contained page: plotly.js inline once, every figure embedded."""
     body = []
+    plotly_included = False
     for block in blocks:
         if block[0] == "h":
             body.append(f"<h{block[1]}>{_inline_html(block[2])}</h{block[1]}>")
@@ -410,6 +560,11 @@ def _html(blocks: list[tuple], title: str) -> str:
             rows = "".join("<tr>" + "".join(f"<td>{_inline_html(str(c))}</td>" for c in row) + "</tr>"
                            for row in block[2])
             body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
+        elif block[0] == "figure":
+            body.append(f"<figure id='{block[1]}'>" + block[2].to_html(
+                full_html=False, include_plotlyjs=not plotly_included, div_id=f"{block[1]}_plot")
+                + f"<figcaption>{_inline_html(block[3])}</figcaption></figure>")
+            plotly_included = True
     style = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto;line-height:1.4}"
              "table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid #ccc;"
              "padding:2px 6px;text-align:right}th{background:#f3f3f3}td:first-child{text-align:left}")
@@ -474,7 +629,7 @@ def robustness_figures(config: CampaignConfig, tables: dict[str, Any], results: 
 
 
 def render_report(config: CampaignConfig, runs: dict, outcome_note: str = "", *,
-                  title: str = "HeliTune campaign") -> dict[str, Any]:
+                  title: str = "HeliTune campaign", options: ReportOptions | None = None) -> dict[str, Any]:
     """Every table, figure and the report of `runs` (as load_runs gives them), without touching the disk.
 
     Returns {"tables": the raw tables (NaN where undefined; jsonable() makes them JSON-safe),
@@ -486,16 +641,19 @@ def render_report(config: CampaignConfig, runs: dict, outcome_note: str = "", *,
     results = simulation_tables(config, tables)
     figures = {"fig8": fig8(config, tables),
                **{f"robustness_{s}": f for s, f in robustness_figures(config, tables, results).items()}}
-    blocks = _blocks(config, tables, outcome_note)
+    options = options or ReportOptions()
+    tables["report_options"] = options.to_dict()
+    blocks = _blocks(config, tables, outcome_note, options, figures)
     return {"tables": tables, "markdown": _md(blocks), "html": _html(blocks, title),
             "bests": published_bests(config, tables), "figures": figures}
 
 
-def build_report(out: Path | str, outcome_note: str = "") -> dict[str, Any]:
+def build_report(out: Path | str, outcome_note: str = "", options: ReportOptions | None = None) -> dict[str, Any]:
     """Recompute every table and figure from the folder's runs, write them; return the tables."""
     out = Path(out)
     config = load_config(out)
-    rendered = render_report(config, load_runs(out, config), outcome_note, title=f"HeliTune campaign {out.name}")
+    rendered = render_report(config, load_runs(out, config), outcome_note, title=f"HeliTune campaign {out.name}",
+                             options=options)
     tables = rendered["tables"]
     write_json_atomic(out / "tables.json", _jsonable(tables))
     tdir = out / "tables"
@@ -522,4 +680,4 @@ def build_report(out: Path | str, outcome_note: str = "") -> dict[str, Any]:
 jsonable = _jsonable
 
 
-__all__ = ["build_report", "render_report", "jsonable", "robustness_figures", "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]
+__all__ = ["build_report", "render_report", "ReportOptions", "diverged_cost", "count_phrase", "jsonable", "robustness_figures", "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]

@@ -21,7 +21,7 @@ import socket
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -165,12 +165,45 @@ class CampaignOutcome:
     wall_seconds: float = 0.0
 
 
-def prepare_folder(config: CampaignConfig, out: Path) -> None:
-    """Write campaign.json, or check that the folder's campaign can be resumed with `config`."""
+def _plan_text(config: CampaignConfig) -> str:
+    return f"{config.runs} run(s) x {len(config.algorithms)} algorithm(s) ({','.join(config.algorithms)})"
+
+
+def prepare_folder(config: CampaignConfig, out: Path, *, extend: bool = False) -> CampaignConfig:
+    """Write campaign.json, or check that the folder's campaign is the one `config` asks for;
+    return the configuration to run.
+
+    A folder remembers its campaign: other model, cost or optimizer settings are refused; other
+    runs or algorithms too, unless `extend`, which grows the folder's campaign (more runs, more
+    algorithms) and never drops one. Nothing is written when the folder is refused.
+    """
     path = out / "campaign.json"
-    if path.exists():
-        config.check_resumable(load_config(out))
-    write_json_atomic(path, config.to_dict())
+    if not path.exists():
+        write_json_atomic(path, config.to_dict())
+        return config
+    previous = load_config(out)
+    config.check_resumable(previous)
+    if extend:
+        config = config.extended(previous)
+    else:
+        differ = config.plan_differences(previous)
+        if differ:
+            raise CampaignConfigError(
+                differ[0], f"{out} holds a campaign of {_plan_text(previous)}, not {_plan_text(config)}; "
+                           "rerun with the folder's settings to resume it (--report-only rebuilds its report), "
+                           "add --extend to add runs or algorithms to it (none is dropped), or choose another --out")
+        config = replace(config, quick=previous.quick)  # the same campaign: keep the file as written
+    if config != previous:
+        write_json_atomic(path, config.to_dict())
+    return config
+
+
+def stray_runs(out: Path, config: CampaignConfig) -> list[str]:
+    """Finished run files in the folder that `config` does not plan (left by an older version
+    that let a rerun shrink campaign.json): the report cannot count them, so say so."""
+    planned = {run_name(alg, run) for alg, run in config.planned()}
+    return sorted(p.stem for p in (out / "runs").glob("*.json")
+                  if p.stem not in planned and load_run(p) is not None)
 
 
 def _payload(config: CampaignConfig, out: Path, alg: str, run: int, checkpoint_seconds: float) -> dict[str, Any]:
@@ -193,7 +226,7 @@ def run_campaign(config: CampaignConfig, out: Path | str, executor: Executor, *,
     """Run every planned (algorithm, run) not yet in `out`; return what happened."""
     log = log or (lambda line: print(line, flush=True))
     out = Path(out)
-    prepare_folder(config, out)
+    config = prepare_folder(config, out)
     outcome = CampaignOutcome(out)
     todo = []
     for alg, run in config.planned():
