@@ -9,6 +9,12 @@ A results folder remembers its campaign (campaign.json): rerunning into it with 
 settings is refused; ``--extend`` adds runs or algorithms to it and drops none;
 ``--report-only`` rebuilds the report from the folder's own settings.
 
+Before any worker starts it prints a time estimate from a short timed probe of the
+campaign's own cost (heli_core.campaign.estimate); above 10 minutes it asks before starting
+(``--yes`` does not ask; when stdin is not a terminal it says so and goes on). While it runs,
+a tqdm bar shows iterations and runs done, the measured throughput and the ETA (a line a
+minute, ``--status-seconds``, when the output is not a terminal).
+
 ``--quick``: 3 runs x 20 iterations x population 10 of every chosen algorithm, the model
 unchanged (T = 20 s, dt = 1 ms); about a minute on two cores. Explicit --runs, --iterations
 or --population override it.
@@ -19,10 +25,11 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from ..cli import CliInputError, parse_option_pairs
 from .config import QUICK, CampaignConfig, parse_algorithms
+from .estimate import CONFIRM_ABOVE_SECONDS, PROBE_SECONDS, estimate_campaign
 from .runner import load_config, stray_runs
 
 DEFAULTS = {"runs": 25, "iterations": 500, "population": 30}
@@ -66,10 +73,35 @@ def stray_note(out: Path, config: CampaignConfig) -> str:
     return note
 
 
+def confirm_start(config: CampaignConfig, todo: list[tuple[str, int]], args: argparse.Namespace,
+                  ask: Callable[[str], str] = input, interactive: bool | None = None) -> bool:
+    """Print the measured estimate of the runs to do; above CONFIRM_ABOVE_SECONDS ask before
+    starting (unless --yes), or, when stdin is not a terminal, say so and go on."""
+    if args.scheduler:
+        print("no time estimate for a Dask cluster (its workers' speed is not measured here)", flush=True)
+        return True
+    print("measuring this campaign's cost for a time estimate ...", flush=True)
+    estimate = estimate_campaign(config, workers=args.workers, runs=todo, probe_seconds=args.probe_seconds)
+    print(f"estimate: {estimate.describe()}", flush=True)
+    if estimate.seconds <= CONFIRM_ABOVE_SECONDS or args.yes:
+        return True
+    interactive = sys.stdin.isatty() if interactive is None else interactive
+    if not interactive:
+        print(f"longer than {CONFIRM_ABOVE_SECONDS / 60:.0f} min; not a terminal, so starting without a "
+              "confirmation (--yes skips this note; Ctrl-C stops, rerunning resumes)", flush=True)
+        return True
+    try:
+        answer = ask(f"longer than {CONFIRM_ABOVE_SECONDS / 60:.0f} min: start it? [y/N] ")
+    except EOFError:
+        answer = ""
+    return answer.strip().lower() in ("y", "yes")
+
+
 def cmd_campaign(args: argparse.Namespace) -> int:
     from ..executors import make_executor
+    from .progress import ProgressBar
     from .report import ReportOptions, build_report
-    from .runner import prepare_folder, run_campaign
+    from .runner import folder_config, pending_runs, prepare_folder, run_campaign
 
     if args.workers is not None and args.workers < 1:
         raise CliInputError(f"workers: must be at least 1, got {args.workers}")
@@ -81,16 +113,28 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         build_report(out, outcome_note=stray_note(out, load_config(out)), options=options)
         print(f"report: {out / 'report.md'} and {out / 'report.html'}", flush=True)
         return 0
+    if args.probe_seconds < 0:
+        raise CliInputError(f"probe-seconds: must be at least 0, got {args.probe_seconds}")
     config = config_from_args(args)
     out = Path(args.out) if args.out else default_out(config)
     code = 0
-    # a folder holding another campaign is refused before any worker starts; --extend grows it
-    config = prepare_folder(config, out, extend=args.extend)
+    # a folder holding another campaign is refused before anything runs; --extend grows it
+    config = folder_config(config, out, extend=args.extend)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local workers"
     print(f"campaign {out}: {len(config.algorithms)} algorithms x {config.runs} runs, "
           f"{config.iterations} iterations x population {config.population}, on {where}", flush=True)
-    with make_executor(args.scheduler, args.workers) as executor:
-        outcome = run_campaign(config, out, executor, checkpoint_seconds=args.checkpoint_seconds)
+    _, todo = pending_runs(config, out)
+    if todo and not confirm_start(config, todo, args):
+        print("campaign not started (nothing written)", flush=True)
+        return 1
+    config = prepare_folder(config, out, extend=args.extend)
+    bar = ProgressBar(status_seconds=args.status_seconds)
+    try:
+        with make_executor(args.scheduler, args.workers) as executor:
+            outcome = run_campaign(config, out, executor, checkpoint_seconds=args.checkpoint_seconds,
+                                   log=bar.write, on_progress=bar)
+    finally:
+        bar.close()
     print(f"{len(outcome.completed)} runs completed, {len(outcome.skipped)} kept, {len(outcome.failed)} failed "
           f"in {outcome.wall_seconds:.0f} s", flush=True)
     note = stray_note(out, config)
@@ -141,6 +185,12 @@ def add_campaign_command(subparsers: argparse._SubParsersAction) -> None:
                    help="rebuild the tables and report from the folder's own campaign.json (size flags ignored)")
     p.add_argument("--extend", action="store_true",
                    help="grow the campaign in --out: add runs (--runs above its count) or algorithms, drop none")
+    p.add_argument("--yes", action="store_true",
+                   help=f"start without asking even when the estimate exceeds {CONFIRM_ABOVE_SECONDS / 60:.0f} min")
+    p.add_argument("--probe-seconds", type=float, default=PROBE_SECONDS,
+                   help=f"length of the timed probe behind the estimate (default {PROBE_SECONDS:g}; 0: one batch)")
+    p.add_argument("--status-seconds", type=float, default=60.0,
+                   help="when the output is not a terminal: a progress line this often (default 60)")
     p.add_argument("--alpha", type=float, default=0.05,
                    help="significance level of the report's claims (default 0.05)")
     p.add_argument("--claim-test", default="mann_whitney", choices=("mann_whitney", "wilcoxon"),

@@ -18,7 +18,8 @@ from ..optimize import REGISTRY, HyperparameterError, create_solver, get_algorit
 from ..optimize.base import validate_hyperparameters
 from ..options import DEFAULT_PROFILE, ModelOptions, options_for_profile
 from ..errors import FieldError
-from ..problem import BOUND_POLICIES, HelicopterProblem, check_cost_options, describe_cost
+from ..kernel import DIVERGED_COST
+from ..problem import BOUND_POLICIES, ROBUST_SCENARIOS, HelicopterProblem, check_cost_options, describe_cost
 from ..scenarios import get_scenario
 
 FORMAT = 1
@@ -128,6 +129,15 @@ class CampaignConfig:
                                  step_check=self.step_check if step_check is None else step_check,
                                  effort_weight=self.effort_weight, robust_aggregate=self.robust_aggregate,
                                  step_tolerance=self.step_tolerance)
+
+    @property
+    def diverged_cost(self) -> float:
+        """The lowest final cost that means "diverged": the kernel's penalty (DIVERGED_COST and
+        up), divided by the number of scenarios when the robust cost is their mean (one diverged
+        scenario is enough). No bounded run's RMSE comes near it."""
+        if self.robust and self.robust_aggregate == "mean":
+            return DIVERGED_COST / len(ROBUST_SCENARIOS)
+        return DIVERGED_COST
 
     @property
     def cost_description(self) -> str:

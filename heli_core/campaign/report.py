@@ -35,7 +35,6 @@ import numpy as np
 import plotly.graph_objects as go
 
 from ..decision import PARAM_NAMES, PRESETS
-from ..kernel import DIVERGED_COST
 from ..optimize import REGISTRY
 from ..plots import response_figure
 from ..options import PROFILES
@@ -100,14 +99,6 @@ def _mean_curve(records: list[dict], n: int, agg: Callable = np.median) -> list[
     return agg(curves, axis=0).tolist() if curves.size else []
 
 
-def diverged_cost(config: CampaignConfig) -> float:
-    """The lowest final cost that means "diverged": the kernel's penalty (DIVERGED_COST and up),
-    divided by the number of scenarios when the robust cost is their mean (one diverged
-    scenario is enough). No bounded run's RMSE comes near it."""
-    return DIVERGED_COST / len(ROBUST_SCENARIOS) if config.robust and config.robust_aggregate == "mean" \
-        else DIVERGED_COST
-
-
 def _table5_row(alg: str, records: list[dict], floor: float, best_run: int) -> dict[str, Any]:
     costs = [rec["best_cost"] for rec in records]
     bounded = [c for c in costs if c < floor]
@@ -125,7 +116,7 @@ def compute_tables(config: CampaignConfig, runs: dict) -> dict[str, Any]:
     algs = [a for a in config.algorithms if by_alg[a]]
     bests = {a: min(by_alg[a], key=lambda rec: rec["best_cost"]) for a in algs}
     tables: dict[str, Any] = {"config": config.to_dict(), "runs_found": {a: len(by_alg[a]) for a in config.algorithms},
-                              "diverged_cost": diverged_cost(config)}
+                              "diverged_cost": config.diverged_cost}
     tables["table5"] = [_table5_row(a, by_alg[a], tables["diverged_cost"], bests[a]["run"]) for a in algs]
     tables["table2"] = {"parameters": list(PARAM_NAMES),
                         "bests": {a: {"run": bests[a]["run"], "seed": bests[a]["seed"], "rmse": bests[a]["best_cost"],
@@ -680,4 +671,4 @@ def build_report(out: Path | str, outcome_note: str = "", options: ReportOptions
 jsonable = _jsonable
 
 
-__all__ = ["build_report", "render_report", "ReportOptions", "diverged_cost", "count_phrase", "jsonable", "robustness_figures", "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]
+__all__ = ["build_report", "render_report", "ReportOptions", "count_phrase", "jsonable", "robustness_figures", "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]

@@ -21,7 +21,7 @@ import socket
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -169,31 +169,34 @@ def _plan_text(config: CampaignConfig) -> str:
     return f"{config.runs} run(s) x {len(config.algorithms)} algorithm(s) ({','.join(config.algorithms)})"
 
 
-def prepare_folder(config: CampaignConfig, out: Path, *, extend: bool = False) -> CampaignConfig:
-    """Write campaign.json, or check that the folder's campaign is the one `config` asks for;
-    return the configuration to run.
+def folder_config(config: CampaignConfig, out: Path, *, extend: bool = False) -> CampaignConfig:
+    """The configuration to run in `out`, checked against the campaign the folder holds; writes nothing.
 
     A folder remembers its campaign: other model, cost or optimizer settings are refused; other
     runs or algorithms too, unless `extend`, which grows the folder's campaign (more runs, more
-    algorithms) and never drops one. Nothing is written when the folder is refused.
+    algorithms) and never drops one.
     """
-    path = out / "campaign.json"
-    if not path.exists():
-        write_json_atomic(path, config.to_dict())
+    if not (out / "campaign.json").exists():
         return config
     previous = load_config(out)
     config.check_resumable(previous)
     if extend:
-        config = config.extended(previous)
-    else:
-        differ = config.plan_differences(previous)
-        if differ:
-            raise CampaignConfigError(
-                differ[0], f"{out} holds a campaign of {_plan_text(previous)}, not {_plan_text(config)}; "
-                           "rerun with the folder's settings to resume it (--report-only rebuilds its report), "
-                           "add --extend to add runs or algorithms to it (none is dropped), or choose another --out")
-        config = replace(config, quick=previous.quick)  # the same campaign: keep the file as written
-    if config != previous:
+        return config.extended(previous)
+    differ = config.plan_differences(previous)
+    if differ:
+        raise CampaignConfigError(
+            differ[0], f"{out} holds a campaign of {_plan_text(previous)}, not {_plan_text(config)}; "
+                       "rerun with the folder's settings to resume it (--report-only rebuilds its report), "
+                       "add --extend to add runs or algorithms to it (none is dropped), or choose another --out")
+    return previous  # the same campaign (`quick` aside): keep the file as written
+
+
+def prepare_folder(config: CampaignConfig, out: Path, *, extend: bool = False) -> CampaignConfig:
+    """folder_config(), then write campaign.json if it is new or grew; return the configuration to run.
+    Nothing is written when the folder is refused."""
+    config = folder_config(config, out, extend=extend)
+    path = out / "campaign.json"
+    if not path.exists() or load_config(out) != config:
         write_json_atomic(path, config.to_dict())
     return config
 
@@ -220,26 +223,70 @@ def _payload(config: CampaignConfig, out: Path, alg: str, run: int, checkpoint_s
     return payload
 
 
+def pending_runs(config: CampaignConfig, out: Path) -> tuple[list[str], list[tuple[str, int]]]:
+    """(names of the finished runs kept, the planned (algorithm, run) still to do)."""
+    kept, todo = [], []
+    for alg, run in config.planned():
+        name = run_name(alg, run)
+        if load_run(out / "runs" / f"{name}.json") is not None:
+            kept.append(name)
+        else:
+            todo.append((alg, run))
+    return kept, todo
+
+
+@dataclass(frozen=True)
+class CampaignProgress:
+    """Where a running campaign stands; throughput and ETA come from the iterations done since
+    it started (not those resumed from checkpoints), so they are measured, never guessed."""
+
+    runs_done: int  # kept and completed
+    runs_total: int
+    iterations_done: int  # of the runs to do, checkpointed ones included
+    iterations_total: int
+    iterations_at_start: int  # resumed from checkpoints
+    elapsed: float  # seconds since the runs were submitted
+
+    @property
+    def throughput(self) -> float | None:
+        """Iterations per second measured since the start, None before the first one."""
+        measured = self.iterations_done - self.iterations_at_start
+        return measured / self.elapsed if measured > 0 and self.elapsed > 0 else None
+
+    @property
+    def eta_seconds(self) -> float | None:
+        rate = self.throughput
+        return (self.iterations_total - self.iterations_done) / rate if rate else None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "throughput": self.throughput, "eta_seconds": self.eta_seconds}
+
+    def describe(self) -> str:
+        """One status line, for logs that are not a terminal."""
+        rate, eta = self.throughput, self.eta_seconds
+        measured = (f"{rate:.2f} iterations/s measured, about {eta:.0f} s left at that rate" if rate
+                    else "no iteration finished yet, no throughput measured")
+        return (f"... {self.runs_done}/{self.runs_total} runs, {self.iterations_done}/{self.iterations_total} "
+                f"iterations after {self.elapsed:.0f} s; {measured}")
+
+
 def run_campaign(config: CampaignConfig, out: Path | str, executor: Executor, *,
                  checkpoint_seconds: float = 30.0, log: Callable[[str], None] | None = None,
-                 status_seconds: float = 60.0) -> CampaignOutcome:
-    """Run every planned (algorithm, run) not yet in `out`; return what happened."""
+                 status_seconds: float = 60.0,
+                 on_progress: Callable[[CampaignProgress], None] | None = None) -> CampaignOutcome:
+    """Run every planned (algorithm, run) not yet in `out`; return what happened.
+
+    Progress goes to `on_progress` (about ten times a second while it changes, and once at the
+    end) when given, else a status line to `log` every `status_seconds`.
+    """
     log = log or (lambda line: print(line, flush=True))
     out = Path(out)
     config = prepare_folder(config, out)
     outcome = CampaignOutcome(out)
-    todo = []
-    for alg, run in config.planned():
-        name = run_name(alg, run)
-        if load_run(out / "runs" / f"{name}.json") is not None:
-            outcome.skipped.append(name)
-        else:
-            todo.append((alg, run))
+    outcome.skipped, todo = pending_runs(config, out)
     if outcome.skipped:
         log(f"{len(outcome.skipped)} finished runs kept, {len(todo)} to run")
-    started = time.monotonic()
     iterations_done = [0]
-    total_iterations = len(todo) * config.iterations
 
     def on_event_for(alg: str, run: int) -> Callable[[dict], None]:
         ckpt = out / "checkpoints" / f"{run_name(alg, run)}.pkl"
@@ -256,7 +303,15 @@ def run_campaign(config: CampaignConfig, out: Path | str, executor: Executor, *,
         payload = _payload(config, out, alg, run, checkpoint_seconds)
         iterations_done[0] += int(payload.get("checkpoint_iteration") or 0)
         pending[(alg, run)] = (executor.submit(run_task, payload, on_event_for(alg, run)), payload)
-    last_status = time.monotonic()
+    started = time.monotonic()
+    at_start = iterations_done[0]
+
+    def progress() -> CampaignProgress:
+        return CampaignProgress(len(outcome.completed) + len(outcome.skipped), len(config.planned()),
+                                iterations_done[0], len(todo) * config.iterations, at_start,
+                                time.monotonic() - started)
+
+    last_status, last_seen = time.monotonic(), None
     try:
         while pending:
             finished = [key for key, (handle, _) in pending.items() if handle.done()]
@@ -275,15 +330,19 @@ def run_campaign(config: CampaignConfig, out: Path | str, executor: Executor, *,
                 _save_run(out, config, key, payload, result)
                 outcome.completed.append(name)
                 done = len(outcome.completed) + len(outcome.skipped)
-                log(f"[{done}/{len(config.planned())}] {name}: best RMSE {result['best_cost']:.5f} "
+                cost = ("diverged" if result["best_cost"] >= config.diverged_cost
+                        else f"best cost {result['best_cost']:.5f}")
+                log(f"[{done}/{len(config.planned())}] {name}: {cost} "
                     f"({result['elapsed']:.1f} s, {result['nfev']} evaluations)")
-            if pending and time.monotonic() - last_status >= status_seconds:
+            now = progress()
+            if on_progress is not None:
+                seen = (now.runs_done, now.iterations_done, len(outcome.failed))
+                if seen != last_seen:
+                    on_progress(now)
+                    last_seen = seen
+            elif pending and time.monotonic() - last_status >= status_seconds:
                 last_status = time.monotonic()
-                elapsed = last_status - started
-                frac = iterations_done[0] / max(1, total_iterations)
-                eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-                log(f"... {iterations_done[0]}/{total_iterations} iterations after {elapsed:.0f} s, "
-                    f"about {eta:.0f} s left")
+                log(now.describe())
             if not finished:
                 time.sleep(0.1)
     except KeyboardInterrupt:
@@ -291,6 +350,8 @@ def run_campaign(config: CampaignConfig, out: Path | str, executor: Executor, *,
         log("interrupted: unfinished runs keep their last checkpoint; rerun the command to resume")
         for handle, _ in pending.values():
             handle.cancel()
+    if on_progress is not None:
+        on_progress(progress())
     outcome.wall_seconds = time.monotonic() - started
     return outcome
 

@@ -1,0 +1,174 @@
+"""How long a campaign will take, from measured throughput: a short timed probe of the
+campaign's own problem on this machine, now (its load included), before any worker starts.
+
+    estimate = estimate_campaign(config, workers=2)      # a few seconds
+    print(estimate.describe())     # "about 11 h 40 min (an estimate: ...)"
+
+The model, stated in ``describe()`` and docs/BENCHMARKS.md ("Campaign estimate"):
+
+- evaluations per run: each algorithm's solver is stepped through the run on a free objective
+  (a sum of squares: milliseconds) to count its evaluations, periodic ones such as MPSO's
+  re-seeding included (runs beyond COUNT_ITERATIONS iterations are extrapolated); the same
+  timing gives the optimizer's own work. Exact for every algorithm but ICA, whose count
+  depends on the landscape (empires collapse), within a few per cent;
+- seconds per evaluation: batches of the population's size evaluated by the campaign's
+  problem (scenario, robust, step check, model options: the real cost) for at least
+  ``probe_seconds``, numba over every core of this process. The probe's candidates are a
+  preset jittered inside the search bounds, so they run their whole simulated time: an
+  upper bound for early iterations, where diverging candidates end early;
+- workers share the cores: each gets ``cores // workers`` numba threads (as the executors
+  give), so a worker runs at that share of the probe's throughput;
+- runs are handed to the first free worker in the campaign's order, as the executor does;
+- each worker first loads the kernels, as long as the probe's own warm-up took (process start
+  and imports are not counted: seconds, which only a tiny campaign notices).
+
+The kernels are compiled at setup (``make setup``); a kernel compiled here is warmed up
+before the timing starts, so compile time never enters the figure.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import asdict, dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..decision import DEFAULT_PRESET, PRESETS
+from ..executors import available_cores
+from ..optimize import create_solver
+from .config import CampaignConfig
+
+CONFIRM_ABOVE_SECONDS = 600.0  # the CLI asks (or says) before a campaign estimated longer than this
+PROBE_SECONDS = 2.0  # default length of the timed probe
+COUNT_ITERATIONS = 1000  # iterations stepped on the free objective (more are extrapolated)
+
+
+@dataclass(frozen=True)
+class CampaignEstimate:
+    """A campaign's expected wall time and what it rests on (JSON-ready with to_dict())."""
+
+    seconds: float
+    runs: int
+    evaluations: int
+    seconds_per_evaluation: float  # wall, numba over every core of one process
+    optimizer_seconds: float  # the solvers' own work, summed over the runs
+    workers: int
+    cores: int
+    probe_seconds: float
+    probe_evaluations: int
+    warm_up_seconds: float  # the kernels' loading in a worker, once (in parallel); process start not counted
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "text": self.describe()}
+
+    def describe(self) -> str:
+        return (f"about {format_duration(self.seconds)} (an estimate: {self.runs} run(s), "
+                f"{self.evaluations:,} simulations at {1e3 * self.seconds_per_evaluation:.1f} ms each over "
+                f"{self.cores} core(s) as measured just now in a {self.probe_seconds:.1f} s probe of this "
+                f"campaign's cost, on {self.workers} worker(s); the machine's load may change it)")
+
+
+def format_duration(seconds: float) -> str:
+    """'45 s', '12 min', '3 h 05 min', '2 d 4 h'."""
+    seconds = max(0.0, float(seconds))
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    minutes = seconds / 60
+    if minutes < 90:
+        return f"{minutes:.0f} min"
+    hours, minutes = divmod(round(minutes), 60)
+    if hours < 48:
+        return f"{hours} h {minutes:02d} min"
+    days, hours = divmod(hours, 24)
+    return f"{days} d {hours} h"
+
+
+def _free_objective(X: np.ndarray) -> np.ndarray:
+    return np.sum(np.asarray(X) ** 2, axis=1)
+
+
+def evaluations_per_run(config: CampaignConfig, algorithm: str) -> tuple[int, float]:
+    """(simulations, optimizer seconds) of one run of `algorithm`, counted on a free objective."""
+    bounds = config.problem().bounds_for(algorithm)
+    solver = create_solver(algorithm, _free_objective, bounds, seed=0, popsize=config.population,
+                           maxiter=config.iterations, hyperparameters=config.hyperparameters.get(algorithm))
+    counted = min(config.iterations, COUNT_ITERATIONS)
+    nfev, started = [], time.perf_counter()
+    for _ in range(counted):
+        nfev.append(next(solver).nfev)
+    per_iteration_seconds = (time.perf_counter() - started) / counted
+    per_iteration = (nfev[-1] - nfev[0]) / (counted - 1) if counted > 1 else 0.0
+    total = nfev[-1] + per_iteration * (config.iterations - counted)
+    return int(round(total)), per_iteration_seconds * config.iterations
+
+
+def probe_candidates(config: CampaignConfig, n: int, seed: int = 0) -> np.ndarray:
+    """n candidates that simulate their whole time: the profile's preset (or the default one),
+    jittered by 2 % of the search range, inside the bounds."""
+    name = next((p for p, r in PRESETS.items() if r["profile"] == config.profile), DEFAULT_PRESET)
+    bounds = config.problem().bounds_for(config.algorithms[0])
+    centre = np.clip(PRESETS[name]["vector"], bounds[:, 0], bounds[:, 1])
+    rng = np.random.default_rng(seed)
+    jitter = rng.uniform(-0.02, 0.02, size=(n, len(centre))) * (bounds[:, 1] - bounds[:, 0])
+    return np.clip(centre + jitter, bounds[:, 0], bounds[:, 1])
+
+
+@dataclass(frozen=True)
+class Probe:
+    """What the timed probe measured."""
+
+    seconds_per_evaluation: float
+    evaluations: int
+    seconds: float
+    warm_up_seconds: float  # loading the kernels in a process (each worker pays it once)
+
+
+def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS) -> Probe:
+    """Time batches of the campaign's cost, at least one and for at least `probe_seconds`."""
+    problem = config.problem()
+    X = probe_candidates(config, config.population)
+    started = time.perf_counter()
+    problem(X[:1])  # load (or compile) the kernels outside the timing
+    warm_up = time.perf_counter() - started
+    done, started = 0, time.perf_counter()
+    while True:
+        problem(X)
+        done += len(X)
+        elapsed = time.perf_counter() - started
+        if elapsed >= probe_seconds:
+            return Probe(elapsed / done, done, elapsed, warm_up)
+
+
+def schedule_seconds(durations: Sequence[float], workers: int) -> float:
+    """Wall time of tasks given in order to the first free of `workers` (list scheduling)."""
+    free = [0.0] * max(1, workers)
+    for duration in durations:
+        heapq.heapreplace(free, free[0] + duration)
+    return max(free)
+
+
+def estimate_campaign(config: CampaignConfig, workers: int | None = None,
+                      runs: Sequence[tuple[str, int]] | None = None,
+                      probe_seconds: float = PROBE_SECONDS) -> CampaignEstimate:
+    """The expected wall time of `runs` (default: every planned run) on `workers` local workers
+    (default: one per core), from a probe of the campaign's problem on this machine now."""
+    runs = list(config.planned() if runs is None else runs)
+    cores = available_cores()
+    workers = int(workers or cores)
+    if workers < 1:
+        raise ValueError(f"workers: must be at least 1, got {workers}")
+    per_run = {alg: evaluations_per_run(config, alg) for alg in dict.fromkeys(a for a, _ in runs)}
+    probe = probe_problem(config, probe_seconds)
+    share = min(max(1, cores // workers) / cores, 1.0 / workers)  # a worker's share of the probe's throughput
+    durations = [per_run[alg][0] * probe.seconds_per_evaluation / share + per_run[alg][1] for alg, _ in runs]
+    return CampaignEstimate(
+        seconds=probe.warm_up_seconds + schedule_seconds(durations, workers), runs=len(runs),
+        evaluations=sum(per_run[alg][0] for alg, _ in runs), seconds_per_evaluation=probe.seconds_per_evaluation,
+        optimizer_seconds=sum(per_run[alg][1] for alg, _ in runs), workers=workers, cores=cores,
+        probe_seconds=probe.seconds, probe_evaluations=probe.evaluations, warm_up_seconds=probe.warm_up_seconds)
+
+
+__all__ = ["CampaignEstimate", "Probe", "estimate_campaign", "probe_problem", "format_duration",
+           "schedule_seconds", "evaluations_per_run", "CONFIRM_ABOVE_SECONDS", "PROBE_SECONDS"]
