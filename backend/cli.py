@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from heli_core.cli import add_core_commands, run_guarded
+from heli_core.cli import add_core_commands, add_version_flag, run_guarded
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -63,6 +63,7 @@ def cmd_db(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="helitune", description="HeliTune: tune a 3-DOF helicopter's "
                                                                   "fuzzy controller with metaheuristics.")
+    add_version_flag(parser)
     sub = parser.add_subparsers(dest="command", required=True)
     add_core_commands(sub)
     serve = sub.add_parser("serve", help="run the service and the dashboard (settings: HELITUNE_* variables)")

@@ -92,8 +92,30 @@ def preset_profile(name: str) -> str:
     return (PID_PRESETS.get(name) or PRESETS.get(name) or {}).get("profile", DEFAULT_PROFILE)
 
 
+def version_text() -> str:
+    """'helitune 0.1.0' from the installed distribution (or 'unknown' in a bare checkout)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return f"helitune {version('helitune')}"
+    except PackageNotFoundError:
+        return "helitune (version unknown: not installed)"
+
+
+def check_html_target(path: str) -> Path:
+    """The --html file's folder must exist, and the path must not be a folder: checked before simulating."""
+    target = Path(path)
+    if target.is_dir():
+        raise CliInputError(f"html: {path} is a folder; give a file name such as {target / 'figure.html'}")
+    if not target.parent.is_dir():
+        raise CliInputError(f"html: the folder {target.parent} does not exist (create it, or choose another path)")
+    return target
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     controller = "fuzzy"
+    if args.html:
+        check_html_target(args.html)
     if args.params:
         params: Any = load_params_file(args.params)
     else:
@@ -105,6 +127,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.profile is None:  # a preset runs on the profile it was tuned for unless told otherwise
         args.profile = DEFAULT_PROFILE if args.params else preset_profile(args.preset)
     options = options_for_profile(args.profile, parse_option_pairs(args.option))
+    if args.compare_pid and controller == "pid":
+        print(f"note: --compare-pid ignored: {args.preset} is itself a PID preset", file=sys.stderr)
+    elif args.compare_pid and not args.html:
+        print("note: --compare-pid ignored: it overlays the PID baseline in the --html figure", file=sys.stderr)
     result = simulate(params, scenario=args.scenario, options=options, controller=controller)
     status = "DIVERGED" if result.diverged else "ok"
     print(f"scenario={result.scenario} controller={controller} profile={args.profile} RMSE={result.rmse:.6f} "
@@ -126,12 +152,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
     """Register `simulate` and `campaign` (each sets func=callable(args) -> int)."""
-    sim = subparsers.add_parser("simulate", help="simulate one controller and print RMSE and IACS")
+    sim = subparsers.add_parser("simulate", help="simulate one controller and print RMSE and IACS",
+                                description="Simulate one controller on one scenario (T = 20 s, RK4 at dt = 1 ms "
+                                            "unless --option says otherwise) and print RMSE and IACS.")
     source = sim.add_mutually_exclusive_group()
     source.add_argument("--preset", default=DEFAULT_PRESET,
                         help=f"one of {all_preset_names()} (default {DEFAULT_PRESET})")
     source.add_argument("--params", help="JSON file {name: value} with the 25 parameters")
-    sim.add_argument("--scenario", default="nominal", help=f"one of {sorted(SCENARIOS)}")
+    sim.add_argument("--scenario", default="nominal",
+                     help="the test case (default nominal): " + "; ".join(
+                         f"{name}: {scenario.description.rstrip('.')}" for name, scenario in SCENARIOS.items()))
     sim.add_argument("--profile", default=None,
                      help=f"model profile, one of {list(PROFILES)} (default: the preset's own, {DEFAULT_PROFILE} for "
                           "--params); --option overrides it")
@@ -148,6 +178,10 @@ def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
     add_campaign_command(subparsers)
 
 
+def add_version_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--version", action="version", version=version_text())
+
+
 def run_guarded(func, args: argparse.Namespace) -> int:
     """Turn input errors into 'error: ...' and exit code 2 instead of a traceback."""
     try:
@@ -159,6 +193,7 @@ def run_guarded(func, args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="helitune", description=__doc__.splitlines()[0])
+    add_version_flag(parser)
     sub = parser.add_subparsers(dest="command", required=True)
     add_core_commands(sub)
     return parser

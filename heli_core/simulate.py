@@ -16,7 +16,7 @@ import numpy as np
 
 from . import compile_notice  # noqa: F401  (says so when a kernel compiles at run time)
 from . import kernel as K
-from .decision import N_PARAMS, PARAM_NAMES, ParameterError, RULE_LABELS, get_preset, validate_params, vector_from_dict
+from .decision import N_PARAMS, PARAM_NAMES, PRESETS, ParameterError, RULE_LABELS, get_preset, validate_params, vector_from_dict
 from .options import ModelOptions
 from .params import NOMINAL_PLANT
 from .pid import N_PID_PARAMS, PID_PARAM_NAMES, PID_PRESETS
@@ -172,9 +172,14 @@ class SimulationResult:
 def resolve_params(params: np.ndarray | Mapping[str, float] | str, controller: str) -> np.ndarray:
     """Accept a preset name, a {name: value} dict or an array; validate for the controller."""
     if isinstance(params, str):
+        own, other, other_kind = (PID_PRESETS, PRESETS, "fuzzy") if controller == "pid" else (PRESETS, PID_PRESETS, "pid")
+        if params in other:
+            raise ParameterError("preset", f"{params!r} is a {other_kind} preset: use controller {other_kind!r}, or "
+                                           f"one of {', '.join(own)}")
+        if params not in own:
+            raise ParameterError("preset", f"unknown preset {params!r}; valid: {', '.join([*PRESETS, *PID_PRESETS])} "
+                                           f"(the PID ones with controller 'pid')")
         if controller == "pid":
-            if params not in PID_PRESETS:
-                raise ParameterError("preset", f"unknown PID preset {params!r}; valid: {sorted(PID_PRESETS)}")
             return PID_PRESETS[params]["vector"].copy()
         return get_preset(params)
     if controller == "pid":

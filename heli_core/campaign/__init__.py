@@ -3,16 +3,20 @@
     config = CampaignConfig(runs=25, iterations=500, population=30, algorithms="all")
     with make_executor(None, max_workers=2) as ex:          # heli_core.executors
         run_campaign(config, "results/paper", ex)
-    build_report("results/paper")
+    build_report("results/paper")                           # or render_report(config, runs): no disk
+    estimate_campaign(config, workers=2).describe()         # "about 11 h 40 min (an estimate: ...)"
 
-``config`` validates and derives the seeds, ``runner`` runs and stores (resumable),
-``stats`` holds the tests on scipy.stats, ``report`` the tables, figures and report, and
-``cli`` the ``helitune campaign`` command.
+``config`` validates and derives the seeds, ``runner`` runs and stores (resumable; a folder
+remembers its campaign), ``estimate`` times a probe of the cost, ``stats`` holds the tests on
+scipy.stats, ``report`` the tables, figures and report, ``progress`` the command line's
+progress bar, and ``cli`` the ``helitune campaign`` command.
 """
 
 from .config import QUICK, CampaignConfig, CampaignConfigError, parse_algorithms
-from .report import build_report
-from .runner import load_config, load_runs, run_campaign, run_task
+from .estimate import CampaignEstimate, estimate_campaign
+from .report import ReportOptions, build_report, compute_tables, render_report
+from .runner import CampaignProgress, load_config, load_runs, run_campaign, run_task
 
 __all__ = ["CampaignConfig", "CampaignConfigError", "QUICK", "parse_algorithms", "run_campaign", "run_task",
-           "load_runs", "load_config", "build_report"]
+           "load_runs", "load_config", "build_report", "render_report", "compute_tables", "ReportOptions",
+           "estimate_campaign", "CampaignEstimate", "CampaignProgress"]
