@@ -1,4 +1,4 @@
-"""The 25-parameter decision vector (paper Table 2, bounds Table 4; PAPER_NOTES ambiguity 3).
+"""The 25-parameter decision vector (paper Table 2, bounds Table 4; docs/PAPER.md, item 3).
 
 Optimizers see a flat array; people see names. Order of the array:
 

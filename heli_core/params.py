@@ -20,7 +20,7 @@ class PlantParams:
 
     The inertias are Table 1's nominal values; a mass change adds (scale - 1) * M_h * L^2 to
     each inertia that M_h enters, and, with ``mass_model="inertia_and_gravity"``, to the
-    gravity torque too (PAPER_NOTES ambiguity 9).
+    gravity torque too (docs/PAPER.md, item 9).
     """
 
     M_h: float = 1.426  # [kg] mass of the helicopter body

@@ -1,4 +1,4 @@
-"""The PID baseline (paper Figs. 4-7; PAPER_NOTES ambiguity 10).
+"""The PID baseline (paper Figs. 4-7; docs/PAPER.md, item 10).
 
 Three PIDs act through the same decoupling as the fuzzy controllers: roll and yaw give v1 and
 v2, the pitch PID gives u2 from e_theta. The paper gives no gains; we place the poles of each

@@ -46,6 +46,7 @@ from . import stats
 from .config import CampaignConfig, CampaignConfigError
 from .runner import load_config, load_runs, write_json_atomic
 
+REPORT_TRACE_POINTS = 1000  # per trace of the robustness figures: four of them sit in one report.html
 STEP_TOLERANCE = 1e-3  # docs/PAPER.md: a best whose cost moves more than this at dt/2 is a bad one
 
 # The paper's values, shown only as the report's "paper" columns (section 5, 5.1).
@@ -615,7 +616,8 @@ def robustness_figures(config: CampaignConfig, tables: dict[str, Any], results: 
         runs_shown = [results[(a, scenario)] for a in shown] + [results[("pid", scenario)]]
         names = [f"best {label(a)}" for a in shown] + [pid_label]
         figures[scenario] = response_figure(runs_shown, names, title=f"{get_scenario(scenario).label}: best "
-                                            + " and ".join(label(a) for a in shown) + " vs PID")
+                                            + " and ".join(label(a) for a in shown) + " vs PID",
+                                            max_points=REPORT_TRACE_POINTS)
     return figures
 
 

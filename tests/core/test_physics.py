@@ -37,7 +37,7 @@ def test_mass_scaling_moves_inertias_and_optionally_gravity():
     assert half.J_eps == pytest.approx(NOMINAL_PLANT.J_eps - 0.5 * NOMINAL_PLANT.M_h * NOMINAL_PLANT.L_a**2)
     assert half.gravity_torque_coefficient == NOMINAL_PLANT.gravity_torque_coefficient
     with_gravity = PlantParams(mass_scale=0.5, mass_model="inertia_and_gravity")
-    # halving M_h flips the sign of g (M_h L_a - M_w L_w) (PAPER_NOTES)
+    # halving M_h flips the sign of g (M_h L_a - M_w L_w) (docs/PAPER.md)
     assert with_gravity.gravity_torque_coefficient < 0 < NOMINAL_PLANT.gravity_torque_coefficient
 
 
