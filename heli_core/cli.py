@@ -132,8 +132,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     elif args.compare_pid and not args.html:
         print("note: --compare-pid ignored: it overlays the PID baseline in the --html figure", file=sys.stderr)
     result = simulate(params, scenario=args.scenario, options=options, controller=controller)
+    # a diverged run's RMSE slot holds the optimizers' penalty: say so rather than print it as an RMSE
+    rmse = (f"RMSE=diverged (cost penalty {result.rmse:.4f})" if result.diverged else f"RMSE={result.rmse:.6f}")
     status = "DIVERGED" if result.diverged else "ok"
-    print(f"scenario={result.scenario} controller={controller} profile={args.profile} RMSE={result.rmse:.6f} "
+    print(f"scenario={result.scenario} controller={controller} profile={args.profile} {rmse} "
           f"IACS={result.iacs:.3f} t_end={result.t_end:.3f} {status}")
     print(describe_actuators(result.actuators))
     if args.html:

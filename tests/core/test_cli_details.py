@@ -6,6 +6,8 @@ thousand points per trace at most."""
 
 from __future__ import annotations
 
+import json
+import re
 import subprocess
 import sys
 from importlib.metadata import version
@@ -13,7 +15,7 @@ from importlib.metadata import version
 import numpy as np
 import pytest
 
-from heli_core.decision import PRESETS
+from heli_core.decision import PRESETS, dict_from_vector
 from heli_core.options import ModelOptions
 from heli_core.pid import PID_PRESETS
 from heli_core.plots import MAX_TRACE_POINTS, REFERENCE_LINE, response_figure, thinning_indices
@@ -108,3 +110,13 @@ def test_traces_hold_a_few_thousand_points_and_keep_both_ends(figure, tmp_path):
 def test_thinning_keeps_at_most_the_limit_and_both_ends(n, most):
     idx = thinning_indices(n, most)
     assert len(idx) <= most and idx[0] == 0 and idx[-1] == n - 1 and np.all(np.diff(idx) > 0)
+
+
+def test_a_diverged_simulation_is_not_printed_as_an_rmse(tmp_path):
+    diverging = np.full(25, 200.0)
+    diverging[3] = diverging[4] = 0.0  # K_p = K_d = 0 (tests/core/test_kernel.py)
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(dict_from_vector(diverging)))
+    run = cli("simulate", "--params", str(path), "--option", "t_final=1")
+    assert run.returncode == 0 and "RMSE=diverged (cost penalty " in run.stdout and "DIVERGED" in run.stdout
+    assert not re.search(r"RMSE=\d", run.stdout)
