@@ -41,7 +41,7 @@ from ..options import PROFILES
 from ..problem import ROBUST_SCENARIOS
 from ..scenarios import get_scenario
 from ..pid import PID_PARAM_NAMES, PID_PRESETS, pid_preset_for
-from ..simulate import PID_PRESET_NAME, simulate
+from ..simulate import simulate
 from . import stats
 from .config import CampaignConfig, CampaignConfigError
 from .runner import load_config, load_runs, write_json_atomic
