@@ -9,6 +9,7 @@ one line every ``status_seconds`` in the same tqdm format, without carriage retu
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from typing import IO
@@ -16,6 +17,13 @@ from typing import IO
 from tqdm import tqdm
 
 from .runner import CampaignProgress
+
+
+def _columns(file: IO[str]) -> int:
+    try:
+        return os.get_terminal_size(file.fileno()).columns
+    except (AttributeError, OSError, ValueError):
+        return 0
 
 
 class ProgressBar:
@@ -41,8 +49,11 @@ class ProgressBar:
                 self.file.flush()
             return
         if self._bar is None:
+            sized = _columns(self.file) > 0  # a terminal that reports no size (a bare pty) gets 80 columns
             self._bar = tqdm(total=progress.iterations_total, initial=progress.iterations_at_start, unit="it",
-                             desc="campaign", file=self.file, dynamic_ncols=True, smoothing=0.1)
+                             desc="campaign", file=self.file, dynamic_ncols=sized, ncols=None if sized else 80,
+                             nrows=None if sized else 24,
+                             smoothing=0.1)
         self._bar.set_postfix_str(postfix, refresh=False)
         self._bar.update(progress.iterations_done - self._bar.n)
 

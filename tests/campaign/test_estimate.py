@@ -9,6 +9,7 @@ import argparse
 import json
 import os
 import pty
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -104,6 +105,30 @@ def test_helitune_campaign_with_no_flags_asks_first_and_writes_nothing_when_decl
     assert "8 algorithms x 25 runs, 500 iterations x population 30" in output
     assert "estimate: about " in output and "start it? [y/N]" in output and "campaign not started" in output
     assert not out.exists()
+
+
+def test_on_a_terminal_a_tqdm_bar_shows_iterations_runs_and_throughput(tmp_path):
+    master, slave = pty.openpty()  # a bare pty reports no size: the bar must still be drawn
+    proc = subprocess.Popen([sys.executable, "-m", "heli_core.cli", "campaign", "--algorithms", "mpso,pso", "--runs",
+                             "1", "--iterations", "2", "--population", "6", "--option", "t_final=0.5", "--workers",
+                             "1", "--probe-seconds", "0", "--out", str(tmp_path / "c")],
+                            stdin=slave, stdout=slave, stderr=slave, cwd=ROOT)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(master)
+    assert proc.wait(timeout=300) == 0
+    screen = b"".join(chunks).decode(errors="replace")
+    assert "\rcampaign: 100%|" in screen and re.search(r"\| 4/4 \[[0-9:]+<[0-9:]+, +[0-9.]+(it/s|s/it), runs 2/2\]",
+                                                        screen)
+    assert "[2/2] " in screen  # the per-run lines are written above the bar
 
 
 def test_throughput_and_eta_count_only_the_iterations_done_since_the_start():
