@@ -30,7 +30,7 @@ from typing import Any, Callable
 from ..cli import CliInputError, parse_option_pairs
 from .config import QUICK, CampaignConfig, parse_algorithms
 from .estimate import CONFIRM_ABOVE_SECONDS, PROBE_SECONDS, estimate_campaign
-from .runner import load_config, stray_runs
+from .runner import load_config, read_checkpoint, stray_runs
 
 DEFAULTS = {"runs": 25, "iterations": 500, "population": 30}
 
@@ -73,7 +73,7 @@ def stray_note(out: Path, config: CampaignConfig) -> str:
     return note
 
 
-def confirm_start(config: CampaignConfig, todo: list[tuple[str, int]], args: argparse.Namespace,
+def confirm_start(config: CampaignConfig, out: Path, todo: list[tuple[str, int]], args: argparse.Namespace,
                   ask: Callable[[str], str] = input, interactive: bool | None = None) -> bool:
     """Print the measured estimate of the runs to do; above CONFIRM_ABOVE_SECONDS ask before
     starting (unless --yes), or, when stdin is not a terminal, say so and go on."""
@@ -81,7 +81,10 @@ def confirm_start(config: CampaignConfig, todo: list[tuple[str, int]], args: arg
         print("no time estimate for a Dask cluster (its workers' speed is not measured here)", flush=True)
         return True
     print("measuring this campaign's cost for a time estimate ...", flush=True)
-    estimate = estimate_campaign(config, workers=args.workers, runs=todo, probe_seconds=args.probe_seconds)
+    resumed = {(alg, run): ckpt["iteration"] for alg, run in todo
+               if (ckpt := read_checkpoint(out, alg, run)) is not None}
+    estimate = estimate_campaign(config, workers=args.workers, runs=todo, probe_seconds=args.probe_seconds,
+                                 iterations_done=resumed)
     print(f"estimate: {estimate.describe()}", flush=True)
     if estimate.seconds <= CONFIRM_ABOVE_SECONDS or args.yes:
         return True
@@ -124,7 +127,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     print(f"campaign {out}: {len(config.algorithms)} algorithms x {config.runs} runs, "
           f"{config.iterations} iterations x population {config.population}, on {where}", flush=True)
     _, todo = pending_runs(config, out)
-    if todo and not confirm_start(config, todo, args):
+    if todo and not confirm_start(config, out, todo, args):
         print("campaign not started (nothing written)", flush=True)
         return 1
     config = prepare_folder(config, out, extend=args.extend)

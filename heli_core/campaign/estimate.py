@@ -18,6 +18,7 @@ The model, stated in ``describe()`` and docs/BENCHMARKS.md ("Campaign estimate")
   upper bound for early iterations, where diverging candidates end early;
 - workers share the cores: each gets ``cores // workers`` numba threads (as the executors
   give), so a worker runs at that share of the probe's throughput;
+- a run resuming from a checkpoint counts only the iterations it has left;
 - runs are handed to the first free worker in the campaign's order, as the executor does;
 - each worker first loads the kernels, as long as the probe's own warm-up took (process start
   and imports are not counted: seconds, which only a tiny campaign notices).
@@ -31,7 +32,7 @@ from __future__ import annotations
 import heapq
 import time
 from dataclasses import asdict, dataclass
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -151,10 +152,15 @@ def schedule_seconds(durations: Sequence[float], workers: int) -> float:
 
 def estimate_campaign(config: CampaignConfig, workers: int | None = None,
                       runs: Sequence[tuple[str, int]] | None = None,
-                      probe_seconds: float = PROBE_SECONDS) -> CampaignEstimate:
+                      probe_seconds: float = PROBE_SECONDS,
+                      iterations_done: Mapping[tuple[str, int], int] | None = None) -> CampaignEstimate:
     """The expected wall time of `runs` (default: every planned run) on `workers` local workers
-    (default: one per core), from a probe of the campaign's problem on this machine now."""
+    (default: one per core), from a probe of the campaign's problem on this machine now.
+    `iterations_done`: iterations an unfinished run resumes from (its checkpoint); only the
+    rest of it is counted."""
     runs = list(config.planned() if runs is None else runs)
+    done = iterations_done or {}
+    left = [max(0.0, 1.0 - done.get(key, 0) / config.iterations) for key in runs]
     cores = available_cores()
     workers = int(workers or cores)
     if workers < 1:
@@ -162,11 +168,13 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
     per_run = {alg: evaluations_per_run(config, alg) for alg in dict.fromkeys(a for a, _ in runs)}
     probe = probe_problem(config, probe_seconds)
     share = min(max(1, cores // workers) / cores, 1.0 / workers)  # a worker's share of the probe's throughput
-    durations = [per_run[alg][0] * probe.seconds_per_evaluation / share + per_run[alg][1] for alg, _ in runs]
+    evaluations = [per_run[alg][0] * f for (alg, _), f in zip(runs, left)]
+    optimizer = [per_run[alg][1] * f for (alg, _), f in zip(runs, left)]
+    durations = [n * probe.seconds_per_evaluation / share + o for n, o in zip(evaluations, optimizer)]
     return CampaignEstimate(
         seconds=probe.warm_up_seconds + schedule_seconds(durations, workers), runs=len(runs),
-        evaluations=sum(per_run[alg][0] for alg, _ in runs), seconds_per_evaluation=probe.seconds_per_evaluation,
-        optimizer_seconds=sum(per_run[alg][1] for alg, _ in runs), workers=workers, cores=cores,
+        evaluations=int(round(sum(evaluations))), seconds_per_evaluation=probe.seconds_per_evaluation,
+        optimizer_seconds=sum(optimizer), workers=workers, cores=cores,
         probe_seconds=probe.seconds, probe_evaluations=probe.evaluations, warm_up_seconds=probe.warm_up_seconds)
 
 

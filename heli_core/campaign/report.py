@@ -673,4 +673,5 @@ def build_report(out: Path | str, outcome_note: str = "", options: ReportOptions
 jsonable = _jsonable
 
 
-__all__ = ["build_report", "render_report", "ReportOptions", "count_phrase", "jsonable", "robustness_figures", "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]
+__all__ = ["build_report", "render_report", "ReportOptions", "count_phrase", "jsonable", "robustness_figures",
+           "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]

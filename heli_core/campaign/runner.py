@@ -213,14 +213,23 @@ def _payload(config: CampaignConfig, out: Path, alg: str, run: int, checkpoint_s
     payload = {"algorithm": alg, "run": run, "seed": config.run_seed(alg, run), "population": config.population,
                "iterations": config.iterations, "problem": config.problem().to_dict(),
                "hyperparameters": config.hyperparameters.get(alg, {}), "checkpoint_seconds": checkpoint_seconds}
-    ckpt = out / "checkpoints" / f"{run_name(alg, run)}.pkl"
-    if ckpt.exists():
-        try:
-            data = pickle.loads(ckpt.read_bytes())
-            payload["checkpoint"], payload["checkpoint_iteration"] = data["state"], data["iteration"]
-        except Exception:  # a partial checkpoint: start the run afresh
-            pass
+    data = read_checkpoint(out, alg, run)
+    if data is not None:
+        payload["checkpoint"], payload["checkpoint_iteration"] = data["state"], data["iteration"]
     return payload
+
+
+def read_checkpoint(out: Path, alg: str, run: int) -> dict[str, Any] | None:
+    """{"iteration", "state"} of an unfinished run's last checkpoint, or None (none, or partial:
+    the run starts afresh)."""
+    ckpt = out / "checkpoints" / f"{run_name(alg, run)}.pkl"
+    if not ckpt.exists():
+        return None
+    try:
+        data = pickle.loads(ckpt.read_bytes())
+        return {"iteration": int(data["iteration"]), "state": data["state"]}
+    except Exception:
+        return None
 
 
 def pending_runs(config: CampaignConfig, out: Path) -> tuple[list[str], list[tuple[str, int]]]:

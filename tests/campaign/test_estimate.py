@@ -26,6 +26,7 @@ from heli_core.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER_SIZE = CampaignConfig()  # 8 x 25 x 500 x 30: hours on any machine this runs on
+NOWHERE = Path("/nonexistent-campaign-folder")  # no checkpoints to resume from
 
 
 @pytest.mark.parametrize("alg, hyperparameters, tolerance", [
@@ -60,6 +61,8 @@ def test_the_estimate_covers_only_the_runs_to_do_and_says_it_is_an_estimate():
     assert every.probe_evaluations == 6 and every.seconds > 0
     assert some.describe().startswith("about ") and "an estimate" in some.describe()
     assert json.loads(json.dumps(every.to_dict()))["text"] == every.describe()
+    half = estimate_campaign(config, workers=1, runs=[("pso", 2)], probe_seconds=0, iterations_done={("pso", 2): 2})
+    assert half.evaluations == 15  # a run resumed at iteration 2 of 4 counts the half it has left
 
 
 def cli_args(**changes) -> argparse.Namespace:
@@ -69,9 +72,10 @@ def cli_args(**changes) -> argparse.Namespace:
 def test_above_ten_minutes_it_asks_and_a_no_does_not_start(capsys):
     asked = []
     todo = PAPER_SIZE.planned()
-    assert not confirm_start(PAPER_SIZE, todo, cli_args(), ask=lambda q: asked.append(q) or "n", interactive=True)
+    assert not confirm_start(PAPER_SIZE, NOWHERE, todo, cli_args(), ask=lambda q: asked.append(q) or "n",
+                             interactive=True)
     assert asked and "start it? [y/N]" in asked[0]
-    assert confirm_start(PAPER_SIZE, todo, cli_args(), ask=lambda q: "y", interactive=True)
+    assert confirm_start(PAPER_SIZE, NOWHERE, todo, cli_args(), ask=lambda q: "y", interactive=True)
     out = capsys.readouterr().out
     assert "estimate: about " in out and f"{len(todo)} run(s)" in out
 
@@ -81,8 +85,8 @@ def test_above_ten_minutes_yes_or_a_non_interactive_shell_goes_on_and_says_so(ca
         raise AssertionError("asked")
 
     todo = PAPER_SIZE.planned()
-    assert confirm_start(PAPER_SIZE, todo, cli_args(yes=True), ask=never, interactive=True)
-    assert confirm_start(PAPER_SIZE, todo, cli_args(), ask=never, interactive=False)
+    assert confirm_start(PAPER_SIZE, NOWHERE, todo, cli_args(yes=True), ask=never, interactive=True)
+    assert confirm_start(PAPER_SIZE, NOWHERE, todo, cli_args(), ask=never, interactive=False)
     out = capsys.readouterr().out
     assert out.count("estimate: about ") == 2 and "not a terminal, so starting without a confirmation" in out
     assert CONFIRM_ABOVE_SECONDS == 600
