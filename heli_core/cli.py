@@ -169,9 +169,11 @@ def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
                           "--params); --option overrides it")
     sim.add_argument("--option", action="append", metavar="NAME=VALUE",
                      help="model option (repeatable), e.g. --option dt=0.001; see docs/MODEL.md")
-    sim.add_argument("--html", help="write a Plotly figure (outputs, errors, controls) to this file")
+    sim.add_argument("--html", help="write a Plotly figure (outputs, errors, controls) to this file; its folder "
+                                    "must exist")
     sim.add_argument("--compare-pid", action="store_true",
-                     help="overlay the PID preset of the profile in --html")
+                     help="overlay the PID preset of the profile in --html (ignored, with a note, for a PID "
+                          "preset or without --html)")
     sim.set_defaults(func=cmd_simulate)
     try:
         from .campaign.cli import add_campaign_command
