@@ -321,6 +321,8 @@ def _mean_text(row: dict[str, Any], floor: float) -> str:
 
 
 def _claims(config: CampaignConfig, tables: dict[str, Any], options: ReportOptions) -> list[str]:
+    if not tables["table5"]:  # a campaign just started (the service renders it live)
+        return ["No run has finished yet: there is nothing to test."]
     t5 = {row["algorithm"]: row for row in tables["table5"]}
     rob = {(r["controller"], r["scenario"]): r for r in tables["robustness"]}
     floor = tables["diverged_cost"]

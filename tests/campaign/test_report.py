@@ -160,3 +160,10 @@ def test_report_html_is_one_self_contained_file_with_every_figure():
         assert f"<figure id='{name}'>" in page
     assert len(re.findall(r"plotly\.js v\d", page)) == 1  # plotly.js inline, once
     assert not re.search(r"<script[^>]+src=", page) and 'href="fig8' not in page and ".html\"" not in page
+
+
+def test_a_campaign_with_no_finished_run_renders_and_claims_nothing():
+    config, _ = constructed({"mpso": [0.2], "pso": [0.3]})
+    rendered = render_report(config, {})
+    assert claims(rendered["markdown"]) == ["No run has finished yet: there is nothing to test."]
+    assert rendered["tables"]["table5"] == [] and "<figure id='fig8_rmse_evolution'>" in rendered["html"]
