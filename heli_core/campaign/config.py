@@ -18,7 +18,8 @@ from ..optimize import REGISTRY, HyperparameterError, create_solver, get_algorit
 from ..optimize.base import validate_hyperparameters
 from ..options import DEFAULT_PROFILE, ModelOptions, options_for_profile
 from ..errors import FieldError
-from ..problem import BOUND_POLICIES, HelicopterProblem, check_cost_options, describe_cost
+from ..kernel import DIVERGED_COST
+from ..problem import BOUND_POLICIES, ROBUST_SCENARIOS, HelicopterProblem, check_cost_options, describe_cost
 from ..scenarios import get_scenario
 
 FORMAT = 1
@@ -130,6 +131,15 @@ class CampaignConfig:
                                  step_tolerance=self.step_tolerance)
 
     @property
+    def diverged_cost(self) -> float:
+        """The lowest final cost that means "diverged": the kernel's penalty (DIVERGED_COST and
+        up), divided by the number of scenarios when the robust cost is their mean (one diverged
+        scenario is enough). No bounded run's RMSE comes near it."""
+        if self.robust and self.robust_aggregate == "mean":
+            return DIVERGED_COST / len(ROBUST_SCENARIOS)
+        return DIVERGED_COST
+
+    @property
     def cost_description(self) -> str:
         return describe_cost(self.effort_weight, self.robust, self.robust_aggregate, self.scenario,
                              step_check=self.step_check, step_tolerance=self.step_tolerance)
@@ -154,6 +164,19 @@ class CampaignConfig:
         if unknown:
             raise CampaignConfigError(unknown[0], "unknown campaign setting")
         return cls(**data)
+
+    def plan_differences(self, previous: "CampaignConfig") -> list[str]:
+        """The plan fields (runs, algorithms) in which these settings differ from `previous`."""
+        return [name for name in ("runs", "algorithms") if getattr(self, name) != getattr(previous, name)]
+
+    def extended(self, previous: "CampaignConfig") -> "CampaignConfig":
+        """`previous` grown by these settings: the larger run count and every algorithm of both
+        (the folder's first, in its order); never fewer runs or algorithms than `previous`.
+        Raises, like check_resumable, when a setting that changes the runs differs."""
+        self.check_resumable(previous)
+        algorithms = tuple(dict.fromkeys((*previous.algorithms, *self.algorithms)))
+        return replace(previous, runs=max(self.runs, previous.runs), algorithms=algorithms,
+                       hyperparameters={**self.hyperparameters, **previous.hyperparameters})
 
     def check_resumable(self, previous: "CampaignConfig") -> None:
         """Raise if a folder holding `previous` cannot be resumed with these settings."""
