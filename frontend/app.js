@@ -1,14 +1,18 @@
-// HeliTune dashboard entry point: tabs, catalogue loading, connection state.
+// HeliTune dashboard entry point: tabs, the hash router, catalogue loading, connection state.
+// Tabs are the [role=tab] buttons of index.html (data-tab="name", panel #panel-name); a tab
+// module registers its routes with js/router.js (see docs/ARCHITECTURE.md, "Dashboard").
 import { bus, loadCatalog, refreshJobs, startJobStream } from "./js/store.js";
 import { OptimizeTab } from "./js/optimize.js";
 import { TuneTab } from "./js/tune.js";
 import { CompareTab } from "./js/compare.js";
 import { ViewerTab } from "./js/viewer.js";
 import { ensureLogin } from "./js/auth.js";
-import { $, $$, h } from "./js/util.js";
+import { route, navigate, dispatch, startRouter } from "./js/router.js";
+import { initTheme } from "./js/theme.js";
+import { $, $$, h, icon } from "./js/util.js";
 
-const TABS = ["optimize", "tune", "compare", "viewer"];
-const HASH = { optimize: "#optimize", tune: "#tune", compare: "#compare", viewer: "#3d" };
+// The plain route of each built-in tab (what a click on the tab goes to).
+const TAB_HASH = { optimize: "#/optimize", tune: "#/tune", compare: "#/compare", viewer: "#/3d" };
 
 const optimize = new OptimizeTab();
 const tune = new TuneTab();
@@ -18,51 +22,69 @@ const modules = { optimize, tune, compare, viewer };
 let ready = false;
 let current = null;
 
-function showTab(name, { focus = false, updateHash = true } = {}) {
-  if (!TABS.includes(name)) name = "optimize";
+/** Tab names in page order (a tab added to index.html joins by itself). */
+function tabNames() {
+  return $$("#tablist [role=tab]").map((b) => b.dataset.tab);
+}
+
+/** Register a tab module (onShow() when shown) and its plain route. */
+export function registerTab(name, module, hash = `#/${name}`) {
+  modules[name] = module;
+  TAB_HASH[name] = hash;
+  route(hash.slice(1), name);
+}
+
+function showTab(name) {
+  const tabs = tabNames();
+  if (!tabs.includes(name)) name = tabs[0];
+  const changed = current !== name;
   current = name;
-  for (const tab of TABS) {
+  for (const tab of tabs) {
     const button = $(`#tab-${tab}`);
     const selected = tab === name;
     button.setAttribute("aria-selected", String(selected));
     button.tabIndex = selected ? 0 : -1;
     $(`#panel-${tab}`).hidden = !selected;
   }
-  if (focus) $(`#tab-${name}`).focus();
-  if (updateHash && location.hash !== HASH[name]) history.replaceState(null, "", HASH[name]);
   document.body.dataset.tab = name;
-  if (ready) modules[name].onShow?.();
+  if (ready && changed) modules[name]?.onShow?.();
 }
 
-function tabFromHash() {
-  const hash = location.hash.toLowerCase();
-  return Object.keys(HASH).find((k) => HASH[k] === hash) || "optimize";
+/** A click or a key on a tab: go to the tab's plain route (a history entry). */
+function goToTab(name, { focus = false } = {}) {
+  showTab(name); // at once; the hashchange that follows runs the route's handler
+  navigate(TAB_HASH[name] || `#/${name}`);
+  if (focus) $(`#tab-${name}`).focus();
 }
 
 function setupTabs() {
   const list = $("#tablist");
   list.addEventListener("click", (e) => {
     const button = e.target.closest("[role=tab]");
-    if (button) showTab(button.dataset.tab);
+    if (button) goToTab(button.dataset.tab);
   });
   // WAI-ARIA tabs: arrows move between tabs, Home/End jump.
   list.addEventListener("keydown", (e) => {
-    const i = TABS.indexOf(current);
+    const tabs = tabNames();
+    const i = tabs.indexOf(current);
     let next = null;
-    if (e.key === "ArrowRight") next = TABS[(i + 1) % TABS.length];
-    else if (e.key === "ArrowLeft") next = TABS[(i + TABS.length - 1) % TABS.length];
-    else if (e.key === "Home") next = TABS[0];
-    else if (e.key === "End") next = TABS[TABS.length - 1];
-    if (next) { e.preventDefault(); showTab(next, { focus: true }); }
+    if (e.key === "ArrowRight") next = tabs[(i + 1) % tabs.length];
+    else if (e.key === "ArrowLeft") next = tabs[(i + tabs.length - 1) % tabs.length];
+    else if (e.key === "Home") next = tabs[0];
+    else if (e.key === "End") next = tabs[tabs.length - 1];
+    if (next) { e.preventDefault(); goToTab(next, { focus: true }); }
   });
-  window.addEventListener("hashchange", () => showTab(tabFromHash(), { updateHash: false }));
-  bus.on("show-tab", (name) => showTab(name));
+  for (const [name, hash] of Object.entries(TAB_HASH)) route(hash.slice(1), name);
+  // the links of before the router ("#3d", "#optimize") still work
+  route("/viewer", "viewer");
+  bus.on("show-tab", (name) => { if (name !== current) goToTab(name); });
+  startRouter(showTab);
 }
 
 function setConnection(state) {
   const el = $("#conn-status");
-  const text = { open: "● Live", reconnecting: "○ Reconnecting…", closed: "○ Offline" }[state] || state;
-  el.textContent = text;
+  const text = { open: "Live", reconnecting: "Reconnecting…", closed: "Offline" }[state] || state;
+  el.replaceChildren(icon("dot", { hollow: state !== "open" }), ` ${text}`);
   el.dataset.state = state;
   el.title = state === "open" ? "Receiving live job updates" : "Live updates unavailable; polling the server";
 }
@@ -80,8 +102,9 @@ async function waitForPlotly() {
 }
 
 async function start() {
+  initTheme();
   setupTabs();
-  showTab(tabFromHash(), { updateHash: false });
+  showTab(tabNames()[0]);
   await ensureLogin();
   try {
     await Promise.all([loadCatalog(), waitForPlotly()]);
@@ -103,10 +126,10 @@ async function start() {
   }
   startJobStream();
   ready = true;
-  modules[current].onShow?.();
+  current = null; // the first dispatch shows the tab the hash names and calls its onShow
+  dispatch();
   document.body.dataset.ready = "true";
 }
 
 start();
-window.__heli = { modules, bus, showTab };
-void $$;
+window.__heli = { modules, bus, showTab: goToTab };

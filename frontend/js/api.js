@@ -71,27 +71,41 @@ export function wsUrl(path) {
   return url.href;
 }
 
-let openapiPaths = null;
+let openapiDoc = null;
+/** The backend's OpenAPI document (null when it has none), fetched once. */
+export function openapi() {
+  openapiDoc ??= (async () => {
+    try {
+      const response = await fetch("openapi.json");
+      return response.ok ? await response.json() : null;
+    } catch {
+      return null;
+    }
+  })();
+  return openapiDoc;
+}
+
 /**
  * Whether the backend declares a route (from its OpenAPI document), so optional endpoints
  * can be probed without a 404 in the console. null: unknown (no OpenAPI document).
  */
 export async function hasRoute(path) {
-  if (openapiPaths === null) {
-    openapiPaths = (async () => {
-      try {
-        const response = await fetch("openapi.json");
-        if (!response.ok) return undefined;
-        const doc = await response.json();
-        return new Set(Object.keys(doc.paths || {}));
-      } catch {
-        return undefined;
-      }
-    })();
+  const doc = await openapi();
+  if (!doc) return null;
+  return Object.hasOwn(doc.paths || {}, path);
+}
+
+/** The limits the service declares for a job's fields ({iterations: {minimum, maximum}, ...}),
+ * so the form can name every out-of-range field at once before sending. */
+export async function jobFieldLimits() {
+  const doc = await openapi();
+  const schema = doc?.components?.schemas?.JobCreate;
+  const props = schema?.oneOf?.[0]?.properties || schema?.properties || {};
+  const out = {};
+  for (const [name, p] of Object.entries(props)) {
+    if (p && (p.minimum !== undefined || p.maximum !== undefined)) out[name] = { minimum: p.minimum, maximum: p.maximum };
   }
-  const paths = await openapiPaths;
-  if (!paths) return null;
-  return paths.has(path);
+  return out;
 }
 
 /**

@@ -1,7 +1,7 @@
 // Compare tab: convergence of finished jobs, best/mean RMSE per algorithm, campaign tables.
 import { api, hasRoute } from "./api.js";
 import { bus, catalog, sortedJobs, watchHistory, historyOf, algorithmLabel, jobTitle } from "./store.js";
-import { h, $, fmt, fmtSeconds, PALETTE, DASHES } from "./util.js";
+import { h, $, fmt, fmtSeconds, icon, PALETTE, DASHES } from "./util.js";
 import { convergenceLayout, PLOT_CONFIG } from "./plots.js";
 
 export class CompareTab {
@@ -129,8 +129,8 @@ export class CompareTab {
       h("tbody", {}, rows.map((r) => h("tr", {},
         h("th", { scope: "row" }, algorithmLabel(r.algo)),
         h("td", { class: "num" }, r.n),
-        h("td", { class: "num" }, fmt(r.best, 5), r.best === bestBest ? h("span", { class: "best-mark" }, " ★ best") : ""),
-        h("td", { class: "num" }, fmt(r.mean, 5), r.mean === bestMean ? h("span", { class: "best-mark" }, " ★ best") : ""),
+        h("td", { class: "num" }, fmt(r.best, 5), r.best === bestBest ? h("span", { class: "best-mark" }, " ", icon("star"), " best") : ""),
+        h("td", { class: "num" }, fmt(r.mean, 5), r.mean === bestMean ? h("span", { class: "best-mark" }, " ", icon("star"), " best") : ""),
         h("td", { class: "num" }, fmt(r.std, 3)),
         h("td", { class: "num" }, fmtSeconds(r.meanElapsed)),
         h("td", {}, r.scenarios),

@@ -1,11 +1,41 @@
 // Optimize tab: the job form, the jobs table and the live convergence chart.
-import { api, ApiError } from "./api.js";
+import { api, ApiError, jobFieldLimits } from "./api.js";
 import {
   bus, catalog, jobs, sortedJobs, jobTitle, watchHistory, historyOf, cancelJob, algorithmLabel, profileByName,
 } from "./store.js";
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
-import { h, $, fmt, fmtSeconds, secondsBetween, statusBadge, ACTIVE_STATUSES, PALETTE, DASHES, SYMBOLS } from "./util.js";
-import { convergenceLayout, PLOT_CONFIG } from "./plots.js";
+import {
+  h, $, $$, fmt, fmtSeconds, secondsBetween, statusBadge, readNumberField, withoutField,
+  ACTIVE_STATUSES, PALETTE, DASHES, SYMBOLS,
+} from "./util.js";
+import { convergenceLayout, observeChart, PLOT_CONFIG } from "./plots.js";
+import { route, navigate } from "./router.js";
+
+const STATUSES = ["queued", "running", "completed", "failed", "cancelled", "interrupted"];
+const SELECTION_KEY = "helitune.chartJobs"; // the jobs overlaid on the chart survive a reload
+// The jobs table's sort keys (nulls last whatever the direction).
+const SORT_KEYS = {
+  id: (j) => j.id,
+  title: (j) => jobTitle(j).toLowerCase(),
+  status: (j) => STATUSES.indexOf(j.status),
+  progress: (j) => j.progress ?? 0,
+  best: (j) => j.best_cost,
+  elapsed: (j) => j.elapsed,
+};
+const NUMBER_FIELDS = [
+  { name: "iterations", integer: true }, { name: "population", integer: true },
+  { name: "seed", integer: true }, { name: "effort_weight" },
+];
+
+/** What a job's status line says now (it follows the job until it ends). */
+export function jobStatusLine(job, verb = "submitted") {
+  const base = `Job #${job.id} ${verb}`;
+  if (job.status === "running") return `${base}: running, ${Math.round(100 * (job.progress ?? 0))} %.`;
+  if (job.status === "queued") return `${base}: queued.`;
+  if (job.status === "completed") return `${base}: completed, best RMSE ${fmt(job.best_cost)} rad.`;
+  if (job.status === "failed") return `${base}: failed${job.error ? ` (${job.error})` : ""}.`;
+  return `${base}: ${job.status}.`;
+}
 
 const FORM_FIELDS = ["algorithm", "iterations", "population", "seed", "scenario", "bound_policy", "label", "robust",
   "profile", "effort_weight", "robust_aggregate", "step_check"];
@@ -21,6 +51,11 @@ export class OptimizeTab {
     this.chart = $("#conv-chart");
     this.chartPending = false;
     this.hyperInputs = new Map();
+    this.sort = { key: "id", dir: -1 };
+    this.filters = { status: "", algorithm: "", label: "" };
+    this.followers = new Map(); // status line element -> {id, verb}: lines that follow a job
+    this.currentJob = null; // the job a #/jobs/N link named
+    this.limits = {};
   }
 
   init() {
@@ -49,8 +84,16 @@ export class OptimizeTab {
       this.form.elements[name]?.addEventListener("input", () => this.clearFieldError(name));
     }
 
-    bus.on("jobs", () => this.renderJobs());
+    jobFieldLimits().then((limits) => { this.limits = limits; });
+    this.setupTable();
+    observeChart(this.chart);
+    bus.on("jobs", () => { this.renderJobs(); this.renderFollowed(); });
     bus.on("history", (id) => { if (this.selected.has(id)) this.scheduleChart(); });
+    bus.on("theme", () => this.scheduleChart());
+    bus.on("tune-load-job", (id) => navigate(`#/tune?job=${id}`));
+    route("/optimize", "optimize", () => this.showJob(null));
+    route("/jobs", "optimize", () => this.showJob(null));
+    route("/jobs/:id", "optimize", ({ id }) => this.showJob(Number(id)));
     this.renderJobs();
     this.drawChart();
     // Keep the elapsed column of running jobs ticking.
@@ -80,6 +123,7 @@ export class OptimizeTab {
         "aria-describedby": `${id}-hint ${id}-err`,
       });
       input.addEventListener("input", () => this.clearHyperError(hp.name));
+      input.addEventListener("change", () => this.clearHyperError(hp.name));
       const err = h("p", { class: "field-error", id: `${id}-err` });
       this.hyperInputs.set(hp.name, { input, err, hp });
       return h("div", { class: "field" },
@@ -111,12 +155,32 @@ export class OptimizeTab {
     $("#f-cost-summary").textContent = `Cost: ${per}, ${where}${f.step_check.checked ? "; the worse of the plant step and half of it" : ""}.`;
   }
 
-  readNumber(input, { integer = false } = {}) {
-    const raw = input.value.trim();
-    if (raw === "") return undefined;
-    const n = Number(raw);
-    if (!Number.isFinite(n)) return raw; // the API names the problem
-    return integer && Number.isInteger(n) ? n : n;
+  /** The form's number fields and hyperparameters checked against the limits the service
+   * declares, all at once: [{field: [...], msg}] (empty when every field is fine). */
+  check() {
+    const problems = [];
+    const f = this.form.elements;
+    for (const { name, integer } of NUMBER_FIELDS) {
+      const input = f[name];
+      const limit = this.limits[name] || {};
+      const { error } = readNumberField(input, {
+        name, integer, min: input.min !== "" ? input.min : limit.minimum, max: input.max !== "" ? input.max : limit.maximum,
+      });
+      if (error) problems.push({ field: [name], msg: error });
+    }
+    for (const [name, { input, hp }] of this.hyperInputs) {
+      const { error } = readNumberField(input, { name, integer: hp.kind === "int", min: hp.low, max: hp.high });
+      if (error) problems.push({ field: ["hyperparameters", name], msg: `hyperparameters.${error}` });
+    }
+    for (const spec of this.options.specs.filter((sp) => sp.kind === "float" || sp.kind === "int")) {
+      const { error } = readNumberField(this.options.inputs.get(spec.name), { name: spec.name, min: spec.low, max: spec.high });
+      if (error) problems.push({ field: ["options", spec.name], msg: `options.${error}` });
+    }
+    return problems;
+  }
+
+  readNumber(input, opts = {}) {
+    return readNumberField(input, { name: input.name, ...opts }).value;
   }
 
   body() {
@@ -151,13 +215,20 @@ export class OptimizeTab {
   async submit() {
     this.clearErrors();
     const status = $("#job-form-status");
+    this.followers.delete(status);
+    const problems = this.check();
+    if (problems.length) { // every field's problem at once, before anything is sent
+      status.textContent = "";
+      this.showApiError(new ApiError(422, "invalid fields", problems));
+      return;
+    }
     const button = $("#start-job");
     button.disabled = true;
     status.textContent = "Starting job…";
     try {
       const job = await api.post("api/jobs", this.body());
-      status.textContent = `Job #${job.id} submitted (${job.status}).`;
-      jobs.set(job.id, job);
+      jobs.set(job.id, jobs.get(job.id) ?? job); // the stream may have told us more already
+      this.follow(job.id, "submitted", status);
       this.select(job.id, true);
       bus.emit("jobs", jobs);
     } catch (err) {
@@ -181,28 +252,33 @@ export class OptimizeTab {
         const m = /^([A-Za-z_][\w]*)\s*:/.exec(msg);
         if (m) top = m[1];
       }
+      const path = field.join(".");
+      // under the field: the message without the field's name (its label names it)
+      const own = withoutField(withoutField(msg, path), sub ?? top ?? "");
       if (top === "hyperparameters" && sub && this.hyperInputs.has(sub)) {
         const { input, err: el } = this.hyperInputs.get(sub);
-        el.textContent = msg; input.setAttribute("aria-invalid", "true"); target = input;
+        el.textContent = own; input.setAttribute("aria-invalid", "true"); target = input;
       } else if (top && this.hyperInputs.has(top)) {
         const { input, err: el } = this.hyperInputs.get(top);
-        el.textContent = msg; input.setAttribute("aria-invalid", "true"); target = input;
-      } else if (top === "options" && sub && this.options.showError(sub, msg)) {
+        el.textContent = withoutField(msg, top); input.setAttribute("aria-invalid", "true"); target = input;
+      } else if (top === "options" && sub && this.options.showError(sub, own)) {
         $("#job-options-details").open = true;
         target = this.options.inputs.get(sub);
-      } else if (top && this.options.inputs.has(top) && this.options.showError(top, msg)) {
+      } else if (top && this.options.inputs.has(top) && this.options.showError(top, withoutField(msg, top))) {
         $("#job-options-details").open = true;
         target = this.options.inputs.get(top);
       } else {
         const el = this.form.querySelector(`[data-error-for="${top}"]`);
         if (el) {
-          el.textContent = msg;
+          el.textContent = withoutField(msg, top);
           const input = this.form.elements[top];
           if (input && input.setAttribute) { input.setAttribute("aria-invalid", "true"); target = input; }
         }
       }
       firstInvalid ??= target;
-      messages.push(field.length ? `${field.join(".")}: ${msg}` : msg);
+      // in the summary: the field named once ("iterations: ...", never "iterations: iterations: ...")
+      const line = !path || msg.startsWith(`${path}:`) || msg.startsWith(`${field.at(-1)}:`) ? msg : `${path}: ${msg}`;
+      if (!messages.includes(line)) messages.push(line);
     }
     if (!messages.length) messages.push(err.message || String(err));
     box.replaceChildren(h("p", {}, "The job was not started:"),
@@ -231,25 +307,133 @@ export class OptimizeTab {
     box.replaceChildren();
   }
 
+  // ------------------------------------------------------------ status lines that follow a job
+  /** Let `el` say what job `id` is doing until it ends ("submitted: running, 40 %" ... "completed"). */
+  follow(id, verb, el) {
+    this.followers.set(el, { id, verb });
+    this.renderFollowed();
+  }
+
+  renderFollowed() {
+    for (const [el, { id, verb }] of this.followers) {
+      const job = jobs.get(id);
+      if (!job) continue;
+      el.textContent = verb === "cancel" ? (job.status === "cancelled" ? `Job #${job.id} cancelled.`
+        : ACTIVE_STATUSES.has(job.status) ? `Job #${job.id}: cancellation requested; it stops after its current iteration.`
+          : `Job #${job.id} ended before the cancellation: ${job.status}.`) : jobStatusLine(job, verb);
+      if (!ACTIVE_STATUSES.has(job.status)) this.followers.delete(el);
+    }
+  }
+
   // ------------------------------------------------------------ jobs table
+  setupTable() {
+    const status = $("#jobs-filter-status");
+    status.append(...STATUSES.map((s) => h("option", { value: s }, s)));
+    $("#jobs-filter-algorithm").append(...catalog.algorithms.map((a) => h("option", { value: a.name }, a.label)));
+    const refilter = () => {
+      this.filters = { status: status.value, algorithm: $("#jobs-filter-algorithm").value, label: $("#jobs-filter-label").value.trim().toLowerCase() };
+      this.renderJobs();
+    };
+    for (const id of ["#jobs-filter-status", "#jobs-filter-algorithm", "#jobs-filter-label"]) $(id).addEventListener("input", refilter);
+    for (const th of $$("#jobs-table th[data-sort]")) {
+      const key = th.dataset.sort;
+      const button = h("button", { type: "button", class: "sort-button", "aria-label": `Sort by ${th.textContent}` },
+        th.textContent, h("span", { class: "sort-mark", "aria-hidden": "true" }));
+      button.addEventListener("click", () => {
+        this.sort = { key, dir: this.sort.key === key ? -this.sort.dir : (key === "title" || key === "status" ? 1 : -1) };
+        this.renderJobs();
+      });
+      th.replaceChildren(button);
+    }
+  }
+
+  /** The jobs the filters let through, in the table's order. */
+  visibleJobs() {
+    const { status, algorithm, label } = this.filters;
+    const list = sortedJobs().filter((j) => (!status || j.status === status)
+      && (!algorithm || j.request?.algorithm === algorithm)
+      && (!label || `${j.label ?? ""} ${jobTitle(j)}`.toLowerCase().includes(label)));
+    const { key, dir } = this.sort;
+    const value = SORT_KEYS[key];
+    return list.sort((a, b) => {
+      const va = value(a);
+      const vb = value(b);
+      if (va === vb) return b.id - a.id;
+      if (va === null || va === undefined) return 1;
+      if (vb === null || vb === undefined) return -1;
+      return (va < vb ? -1 : 1) * dir;
+    });
+  }
+
+  renderSortMarks() {
+    for (const th of $$("#jobs-table th[data-sort]")) {
+      const on = th.dataset.sort === this.sort.key;
+      if (on) th.setAttribute("aria-sort", this.sort.dir > 0 ? "ascending" : "descending");
+      else th.removeAttribute("aria-sort");
+      const mark = th.querySelector(".sort-mark");
+      if (mark) mark.textContent = on ? (this.sort.dir > 0 ? "\u2191" : "\u2193") : "";
+    }
+  }
+
+  /** Which jobs start on the chart: the ones shown before the reload, plus those running. */
+  initialSelection(list) {
+    let stored = [];
+    try { stored = JSON.parse(localStorage.getItem(SELECTION_KEY) || "[]"); } catch { stored = []; }
+    const known = new Set(list.map((j) => j.id));
+    const ids = Array.isArray(stored) ? stored.filter((id) => known.has(id)) : [];
+    const active = list.filter((j) => ACTIVE_STATUSES.has(j.status)).slice(0, 6).map((j) => j.id);
+    return [...new Set([...ids, ...active])];
+  }
+
   select(id, on) {
     if (on) { this.selected.add(id); watchHistory(id); } else this.selected.delete(id);
     const row = this.rows.get(id);
     if (row) row.show.checked = on;
+    localStorage.setItem(SELECTION_KEY, JSON.stringify([...this.selected]));
     this.scheduleChart();
   }
 
-  renderJobs() {
-    const list = sortedJobs();
-    if (!this.autoSelected && list.length) {
-      // Pick up jobs already running when the page opens.
-      this.autoSelected = true;
-      for (const job of list.filter((j) => ACTIVE_STATUSES.has(j.status)).slice(0, 6)) this.select(job.id, true);
+  /** #/jobs/N: the job's row marked, in view, and on the chart; null: no job named. */
+  async showJob(id) {
+    this.currentJob = id;
+    for (const [rid, row] of this.rows) row.tr.classList.toggle("current", rid === id);
+    if (id === null) return;
+    if (!jobs.has(id)) {
+      try {
+        const job = await api.get(`api/jobs/${id}`);
+        jobs.set(job.id, job);
+        bus.emit("jobs", jobs);
+      } catch (err) {
+        $("#jobs-status").textContent = err.status === 404 ? `Job #${id} does not exist.` : `Could not load job #${id}: ${err.message}`;
+        return;
+      }
     }
+    if (!this.visibleJobs().some((j) => j.id === id)) { // the filters hid it: show it anyway
+      for (const sel of ["#jobs-filter-status", "#jobs-filter-algorithm", "#jobs-filter-label"]) $(sel).value = "";
+      this.filters = { status: "", algorithm: "", label: "" };
+      this.renderJobs();
+    }
+    if (!this.selected.has(id)) this.select(id, true);
+    const row = this.rows.get(id);
+    row?.tr.classList.add("current");
+    row?.tr.scrollIntoView({ block: "nearest" });
+    bus.emit("job-shown", id);
+  }
+
+  renderJobs() {
+    const all = sortedJobs();
+    if (!this.autoSelected && all.length) {
+      this.autoSelected = true;
+      for (const id of this.initialSelection(all)) this.select(id, true);
+    }
+    const list = this.visibleJobs();
     const tbody = $("#jobs-body");
+    const shown = new Set(list.map((j) => j.id));
+    for (const [id, row] of this.rows) if (!shown.has(id)) row.tr.remove();
     if (!list.length) {
-      tbody.replaceChildren(h("tr", { class: "empty" }, h("td", { colspan: 8 }, "No jobs yet. Start one with the form.")));
-      this.rows.clear();
+      tbody.querySelector("tr.empty")?.remove();
+      tbody.append(h("tr", { class: "empty" }, h("td", { colspan: 8 },
+        all.length ? "No job matches the filters." : "No jobs yet. Start one with the form.")));
     } else {
       tbody.querySelector("tr.empty")?.remove();
       let previous = null;
@@ -262,8 +446,10 @@ export class OptimizeTab {
         previous = row.tr;
       }
     }
-    const active = list.filter((j) => ACTIVE_STATUSES.has(j.status)).length;
-    $("#jobs-count").textContent = `${list.length} job${list.length === 1 ? "" : "s"}, ${active} active`;
+    this.renderSortMarks();
+    const active = all.filter((j) => ACTIVE_STATUSES.has(j.status)).length;
+    const filtered = list.length !== all.length ? `, ${list.length} shown` : "";
+    $("#jobs-count").textContent = `${all.length} job${all.length === 1 ? "" : "s"}, ${active} active${filtered}`;
     // Active jobs keep their history live.
     for (const id of this.selected) watchHistory(id);
     this.scheduleChart();
@@ -278,19 +464,20 @@ export class OptimizeTab {
     const cancel = h("button", { type: "button", class: "small danger", "aria-label": `Cancel job ${job.id}` }, "Cancel");
     cancel.addEventListener("click", () => this.cancel(job.id, cancel));
     const tune = h("button", { type: "button", class: "small", "aria-label": `Open job ${job.id}'s best in Tune` }, "Tune");
-    tune.addEventListener("click", () => bus.emit("tune-load-job", job.id));
+    tune.addEventListener("click", () => navigate(`#/tune?job=${job.id}`));
+    const link = h("a", { href: `#/jobs/${job.id}`, "aria-label": `Job ${job.id}` }, String(job.id));
     const cells = {
-      show: h("td", {}, show), id: h("td", {}), title: h("td", { class: "job-title" }), status: h("td", {}),
+      show: h("td", {}, show), id: h("td", {}, link), title: h("td", { class: "job-title" }), status: h("td", {}),
       progress: h("td", { class: "progress-cell" }, progress, progressText), best: h("td", { class: "num" }),
-      elapsed: h("td", { class: "num" }), actions: h("td", { class: "actions-cell" }, cancel, tune),
+      elapsed: h("td", { class: "num" }), actions: h("td", { class: "actions-cell sticky-end" }, cancel, tune),
     };
     const tr = h("tr", { id: `job-row-${job.id}`, dataset: { jobId: job.id } }, Object.values(cells));
+    tr.classList.toggle("current", job.id === this.currentJob);
     return { tr, cells, show, progress, progressText, cancel, tune };
   }
 
   updateRow(row, job) {
     row.tr.dataset.status = job.status;
-    row.cells.id.textContent = job.id;
     row.cells.title.replaceChildren(jobTitle(job), h("div", { class: "small muted job-cost" },
       `${job.request?.profile ?? "paper"} profile · ${job.cost ?? ""}`));
     row.cells.title.title = JSON.stringify(job.request);
@@ -329,8 +516,8 @@ export class OptimizeTab {
     const status = $("#jobs-status");
     status.textContent = `Cancelling job #${id}…`;
     try {
-      const job = await cancelJob(id);
-      status.textContent = job.status === "cancelled" ? `Job #${id} cancelled.` : `Job #${id}: cancellation requested.`;
+      await cancelJob(id);
+      this.follow(id, "cancel", status);
     } catch (err) {
       status.textContent = `Could not cancel job #${id}: ${err.message}`;
       button.disabled = false;
@@ -362,6 +549,7 @@ export class OptimizeTab {
     this.chart.dataset.points = points;
     this.chart.dataset.traces = traces.length;
     $("#conv-empty").hidden = ids.length > 0;
-    window.Plotly.react(this.chart, traces, convergenceLayout({}, !ids.length), PLOT_CONFIG);
+    const last = Math.max(0, ...traces.map((t) => t.x.at(-1) ?? 0));
+    window.Plotly.react(this.chart, traces, convergenceLayout({}, !ids.length, last), PLOT_CONFIG);
   }
 }

@@ -1,19 +1,57 @@
-// Plotly figure builders: the convergence chart and the Tune tab's Figs. 4-7 layout.
+// Plotly figure builders: the convergence chart and the Tune tab's Figs. 4-7 layout. Every
+// chart sizes itself to its card (observeChart) and takes its colours from the theme.
+import { chartColors } from "./theme.js";
 
 export const PLOT_CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d", "select2d"] };
 
-const FONT = { family: "system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size: 12, color: "#1d2430" };
+const FONT_FAMILY = "system-ui, -apple-system, Segoe UI, Roboto, sans-serif";
 
-export function convergenceLayout(extra = {}, empty = false) {
+/** Font and background of the current theme, for every layout. */
+export function themed() {
+  const c = chartColors();
+  return { font: { family: FONT_FAMILY, size: 12, color: c.ink }, paper_bgcolor: c.paper, plot_bgcolor: c.paper };
+}
+
+/** Axis colours of the current theme. */
+export function axisColors() {
+  const c = chartColors();
+  return { gridcolor: c.grid, zerolinecolor: c.zero, linecolor: c.grid };
+}
+
+const observed = new WeakSet();
+/** Resize a chart whenever its container changes size (Plotly's own `responsive` follows the
+ * window only): a card that grows or shrinks takes its chart with it. */
+export function observeChart(el) {
+  if (observed.has(el) || !window.ResizeObserver) return;
+  observed.add(el);
+  let pending = false;
+  new ResizeObserver(() => {
+    if (pending || !el.data || el.offsetParent === null) return;
+    pending = true;
+    requestAnimationFrame(() => { pending = false; window.Plotly.Plots.resize(el); });
+  }).observe(el);
+}
+
+/** The dtick of an iteration axis: whole iterations, never fractional ticks. */
+export function iterationTick(maxIteration) {
+  if (!(maxIteration > 0)) return {};
+  const raw = maxIteration / 8;
+  const pow = 10 ** Math.floor(Math.log10(Math.max(raw, 1)));
+  const step = [1, 2, 5, 10].map((m) => m * pow).find((s) => s >= raw) || 10 * pow;
+  return { dtick: Math.max(1, step), tick0: 0 };
+}
+
+export function convergenceLayout(extra = {}, empty = false, maxIteration = 0) {
+  const axes = axisColors();
   const layout = {
-    font: FONT,
+    ...themed(),
     margin: { l: 64, r: 16, t: 10, b: 44 },
-    xaxis: { title: { text: "iteration" }, zeroline: false, rangemode: "tozero" },
-    yaxis: { title: { text: "best RMSE" }, type: "log", exponentformat: "power" },
-    legend: { orientation: "h", y: -0.2, x: 0 },
+    xaxis: { title: { text: "iteration" }, zeroline: false, rangemode: "tozero", tickformat: "d", ...iterationTick(maxIteration), ...axes },
+    yaxis: { title: { text: "best RMSE [rad]" }, type: "log", exponentformat: "power", ...axes },
+    // inside the plot area, top right (the curves fall from the top left): never below the card
+    legend: { x: 1, xanchor: "right", y: 1, yanchor: "top", bgcolor: "rgba(128,128,128,0.12)", font: { size: 11 } },
     showlegend: true,
     uirevision: "conv",
-    paper_bgcolor: "#fff", plot_bgcolor: "#fff",
     ...extra,
   };
   if (empty) { // no axes without data: the page says what to do instead
@@ -82,13 +120,13 @@ export function tuneFigure(sources) {
     });
   });
 
+  const axes = axisColors();
   const layout = {
-    font: FONT,
+    ...themed(),
     grid: { rows: ROWS, columns: 3, pattern: "independent", xgap: 0.2, ygap: 0.16 },
     margin: { l: 58, r: 12, t: 26, b: 40 },
     // The legend is HTML (the metrics table), which keeps Plotly.react fast.
     showlegend: false,
-    paper_bgcolor: "#fff", plot_bgcolor: "#fff",
     uirevision: "tune",
     annotations: [],
     hovermode: "closest",
@@ -102,10 +140,10 @@ export function tuneFigure(sources) {
       layout[`xaxis${n}`] = {
         // Time ticks on the bottom row only (shared time axis): fewer labels to lay out.
         matches: n === "" ? undefined : "x", showticklabels: row === ROWS - 1,
-        title: row === ROWS - 1 ? { text: "t [s]" } : undefined, zeroline: false, tickangle: 0,
+        title: row === ROWS - 1 ? { text: "t [s]" } : undefined, zeroline: false, tickangle: 0, ...axes,
       };
       // A fixed tick angle: less text measuring on every redraw.
-      layout[`yaxis${n}`] = { title: { text: titles[row], standoff: 2, font: { size: 11 } }, zeroline: true, zerolinecolor: "#ccc", tickangle: 0 };
+      layout[`yaxis${n}`] = { title: { text: titles[row], standoff: 2, font: { size: 11 } }, zeroline: true, tickangle: 0, ...axes };
     }
     layout.annotations.push({
       text: `<b>${ax.title}</b>`, showarrow: false, xref: `x${axisName(0, col)} domain`, yref: "paper",
@@ -128,9 +166,9 @@ export function rotorFigure(result) {
   const limits = result?.actuators?.limits || null;
   const traces = [];
   const layout = {
-    font: FONT, margin: { l: 58, r: 12, t: 40, b: 36 }, showlegend: false,
+    ...themed(), margin: { l: 58, r: 12, t: 40, b: 36 }, showlegend: false,
     grid: { rows: 1, columns: 2, pattern: "independent", xgap: 0.12 },
-    paper_bgcolor: "#fff", plot_bgcolor: "#fff", uirevision: "rotors", hovermode: "closest",
+    uirevision: "rotors", hovermode: "closest",
     shapes: [], annotations: [],
   };
   ROTORS.forEach((rotor, col) => {
@@ -147,8 +185,8 @@ export function rotorFigure(result) {
       line: { color: style.color, dash: "solid", width: 2 },
       hovertemplate: `${rotor.key} applied %{y:.4g} N at t=%{x:.2f} s<extra></extra>`,
     });
-    layout[`xaxis${n}`] = { title: { text: "t [s]" }, zeroline: false, tickangle: 0 };
-    layout[`yaxis${n}`] = { title: { text: "[N]", standoff: 2 }, zeroline: true, zerolinecolor: "#ccc", tickangle: 0 };
+    layout[`xaxis${n}`] = { title: { text: "t [s]" }, zeroline: false, tickangle: 0, ...axisColors() };
+    layout[`yaxis${n}`] = { title: { text: "[N]", standoff: 2 }, zeroline: true, tickangle: 0, ...axisColors() };
     layout.annotations.push({
       text: `<b>${rotor.title}</b>`, showarrow: false, xref: `x${n} domain`, yref: "paper",
       x: 0.5, y: 1.0, yanchor: "bottom", font: { size: 12 },

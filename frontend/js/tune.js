@@ -4,8 +4,9 @@
 import { api, ApiError } from "./api.js";
 import { bus, catalog, jobs, sortedJobs, jobTitle, profileByName, pidPresetFor, rigRotors } from "./store.js";
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
-import { h, $, fmt, debounce, download, median, ACTIVE_STATUSES } from "./util.js";
-import { tuneFigure, rotorFigure, PLOT_CONFIG, SOURCE_STYLES } from "./plots.js";
+import { h, $, fmt, debounce, download, median, icon, ACTIVE_STATUSES } from "./util.js";
+import { tuneFigure, rotorFigure, observeChart, PLOT_CONFIG, SOURCE_STYLES } from "./plots.js";
+import { route, navigate, hashFor } from "./router.js";
 
 const GROUP_TITLES = {
   gains: "Gains K",
@@ -17,7 +18,11 @@ const GROUP_TITLES = {
 const GREEK = { eps: "ε", psi: "ψ", theta: "θ" };
 const SLIDER_STEP = 0.1;
 const DEBOUNCE_MS = 10;
+// While a parameter moves (slider drag, arrow keys, typing), the plot redraws with its axes held
+// (no autorange) and the rotor panel waits; SETTLE_MS after the last move both redraw in full.
+const SETTLE_MS = 250;
 const POINTS = 500;
+const MOVING_POINTS = 150; // while a parameter moves: fewer points to send and draw (full on settle)
 
 /** "Gamma_eps_psi_NL" -> "Γ_ε,ψ NL", "K_eps" -> "K_ε", "c_de_NS" -> "c_ė NS". */
 export function prettyName(name) {
@@ -43,6 +48,14 @@ export function rotorNote(actuators) {
   return { exceeds: false, text: `peak ${fmt(peak, 3)} N, within the ${rig.label}'s ${fmt(rig.limit, 3)} N` };
 }
 
+/** Keep the axis ranges of the figure on screen (`shown`, Plotly's layout after autorange). */
+function holdRanges(layout, shown) {
+  for (const key of Object.keys(layout)) {
+    const range = /^[xy]axis\d*$/.test(key) && shown?.[key]?.range;
+    if (range) Object.assign(layout[key], { autorange: false, range: [...range] });
+  }
+}
+
 /** Jobs that have stopped (completed, cancelled, failed, interrupted) with a best parameter set. */
 function finishedWithParams() {
   return sortedJobs().filter((j) => j.best_params && !ACTIVE_STATUSES.has(j.status));
@@ -60,6 +73,8 @@ export class TuneTab {
   constructor() {
     this.params = {};
     this.rows = new Map(); // name -> {slider, number, err, spec}
+    this.badInputs = new Set(); // parameters whose box holds no number (nothing simulated for them)
+    this.loadedJob = null;
     this.source = "";
     this.shown = false;
     this.compareB = null; // {label, body}
@@ -71,6 +86,8 @@ export class TuneTab {
     this.plot = $("#tune-plot");
     this.rotorPlot = $("#tune-rotors");
     this.simulateSoon = debounce(() => this.simulate(), DEBOUNCE_MS);
+    this.settlePending = false;
+    this.settleSoon = debounce(() => this.settle(), SETTLE_MS);
   }
 
   init() {
@@ -95,7 +112,7 @@ export class TuneTab {
     $("#t-profile").addEventListener("change", () => { this.setProfile($("#t-profile").value); this.contextChanged(); });
     $("#t-load-job").addEventListener("click", () => {
       const id = Number($("#t-job").value);
-      if (id) this.loadJob(id);
+      if (id) { this.loadedJob = null; navigate(`#/tune?job=${id}`); }
     });
     $("#t-file").addEventListener("change", (e) => this.loadFile(e.target));
     $("#t-save").addEventListener("click", () => this.save());
@@ -105,10 +122,35 @@ export class TuneTab {
     $("#t-snapshot").addEventListener("click", () => this.pin());
     $("#t-3d").addEventListener("click", () => this.showIn3D());
     bus.on("jobs", () => this.renderJobChoices());
-    bus.on("tune-load-job", (id) => { bus.emit("show-tab", "tune"); this.loadJob(id); });
+    bus.on("theme", () => { if (this.results) this.draw(); });
+    observeChart(this.plot);
+    observeChart(this.rotorPlot);
+    route("/tune", "tune", (params, query) => this.fromRoute(query));
     this.renderJobChoices();
     this.renderCompareChoices();
     this.renderMetrics();
+  }
+
+  /** #/tune?job=12&scenario=disturbance&profile=rig&preset=helitune_de: open what the link names. */
+  async fromRoute(query) {
+    const job = Number(query.get("job"));
+    const preset = catalog.presets.fuzzy.find((p) => p.name === query.get("preset"));
+    const scenario = query.get("scenario");
+    const profile = query.get("profile");
+    if (profile && catalog.profiles.some((p) => p.name === profile)) this.setProfile(profile);
+    if (preset) { this.clearErrors(); this.loadPreset(preset); }
+    if (Number.isInteger(job) && job > 0 && job !== this.loadedJob) await this.loadJob(job, { scenario });
+    else if (scenario && catalog.scenarios.some((s) => s.name === scenario)) $("#t-scenario").value = scenario;
+    if (scenario && !catalog.scenarios.some((s) => s.name === scenario)) {
+      this.showErrors([`scenario "${scenario}" in the link is not one of ${catalog.scenarios.map((s) => s.name).join(", ")}.`]);
+    }
+    if (query.toString()) this.contextChanged();
+  }
+
+  /** Record what is loaded in the URL (no new history entry: the load was the step). */
+  recordRoute() {
+    if (document.body.dataset.tab !== "tune") return;
+    navigate(hashFor("tune", { job: this.loadedJob, scenario: $("#t-scenario").value, profile: $("#t-profile").value }), { replace: true });
   }
 
   /** Start the model options from a profile (edits of options it does not set stay). */
@@ -123,6 +165,7 @@ export class TuneTab {
   loadPreset(preset) {
     if (preset.profile && preset.profile !== $("#t-profile").value) this.setProfile(preset.profile);
     $("#t-preset").value = preset.name;
+    this.loadedJob = null;
     this.setParams(preset.params, `preset ${preset.label}`);
   }
 
@@ -185,25 +228,30 @@ export class TuneTab {
     slider.addEventListener("input", () => {
       const v = Number(slider.value);
       number.value = v;
+      this.badInputs.delete(name);
       this.clearParamError(name);
       this.params[name] = v;
       this.markOutside(name);
       this.markEdited();
-      this.change();
+      this.change({ moving: true });
     });
     number.addEventListener("input", () => {
       const raw = number.value.trim();
       const v = Number(raw);
-      if (raw === "" || !Number.isFinite(v)) {
-        this.showParamError(name, "Enter a number.");
+      if (number.validity.badInput || raw === "" || !Number.isFinite(v)) {
+        // never another value: the plot keeps the last valid run and says why
+        this.badInputs.add(name);
+        this.showParamError(name, number.validity.badInput ? "not a number; enter a number such as 12.5" : "Enter a number.");
+        $("#tune-status").textContent = `Not simulated: ${prettyName(name)} is not a number.`;
         return;
       }
+      this.badInputs.delete(name);
       this.clearParamError(name);
       this.params[name] = v;
       slider.value = Math.min(Math.max(v, wlo), whi);
       this.markOutside(name);
       this.markEdited();
-      this.change();
+      this.change({ moving: true });
     });
     this.rows.set(name, { slider, number, err, spec, row });
     return row;
@@ -226,6 +274,7 @@ export class TuneTab {
       this.params[name] = v;
       entry.number.value = v;
       entry.slider.value = Math.min(Math.max(v, entry.spec.wide[0]), entry.spec.wide[1]);
+      this.badInputs.delete(name);
       this.clearParamError(name);
       this.markOutside(name);
     }
@@ -285,7 +334,7 @@ export class TuneTab {
     if ([...select.options].some((o) => o.value === current)) select.value = current;
   }
 
-  async loadJob(id) {
+  async loadJob(id, { scenario } = {}) {
     this.clearErrors();
     let job = jobs.get(id);
     try {
@@ -295,9 +344,14 @@ export class TuneTab {
       return;
     }
     if (!job.best_params) { this.showErrors([`Job #${id} has no best parameters yet.`]); return; }
-    this.setParams(job.best_params, `job #${id}'s best (RMSE ${fmt(job.best_cost)})`);
+    // the label names the source only: the current RMSE is in the table beside it
+    this.setParams(job.best_params, `job #${id}'s best`);
+    this.loadedJob = id;
+    $("#t-source").textContent = `Loaded: job #${id}'s best (the job's own RMSE ${fmt(job.best_cost)} rad).`;
     $("#t-job").value = String(id);
-    if (job.request?.scenario) $("#t-scenario").value = job.request.scenario;
+    const known = (name) => catalog.scenarios.some((s) => s.name === name);
+    if (scenario && known(scenario)) $("#t-scenario").value = scenario;
+    else if (job.request?.scenario) $("#t-scenario").value = job.request.scenario;
     this.setProfile(job.request?.profile || catalog.profiles[0]?.name);
     if (job.request?.options) this.options.set(job.request.options);
     this.contextChanged();
@@ -362,7 +416,7 @@ export class TuneTab {
   compareChanged() {
     const v = $("#t-compare").value;
     if (!v) this.compareB = null;
-    else if (v === "pinned") this.compareB = { label: "B: pinned set", body: { params: this.pinned.params }, key: `pinned:${JSON.stringify(this.pinned.params)}` };
+    else if (v === "pinned") this.compareB = { label: `B: pinned (${this.pinned.source})`, body: { params: this.pinned.params }, key: `pinned:${JSON.stringify(this.pinned.params)}` };
     else if (v.startsWith("preset:")) this.compareB = { label: `B: preset ${v.slice(7)}`, body: { preset: v.slice(7) }, key: v };
     else if (v.startsWith("job:")) this.compareB = { label: `B: job #${v.slice(4)}`, body: { job_id: Number(v.slice(4)) }, key: v };
     this.change();
@@ -379,7 +433,9 @@ export class TuneTab {
   }
 
   /** A change happened: remember when, and simulate after the debounce. */
-  change() {
+  change({ moving = false } = {}) {
+    // a context change (scenario, profile, overlay) draws in full; only parameter moves hold the axes
+    this.moving = moving && (this.moving ?? true);
     if (this.pendingChangeAt === null) this.pendingChangeAt = performance.now();
     this.latestChangeAt = performance.now();
     if (!this.shown) return;
@@ -394,14 +450,16 @@ export class TuneTab {
     return result;
   }
 
-  async simulate() {
+  async simulate({ settling = false } = {}) {
     if (this.inFlight) { this.dirty = true; return; }
     this.inFlight = true;
     this.dirty = false;
+    const moving = !settling && Boolean(this.moving) && Boolean(this.plot.data);
+    this.moving = null;
     const changeAt = this.latestChangeAt ?? performance.now();
     this.pendingChangeAt = null;
     const requestAt = performance.now();
-    const ctx = this.context();
+    const ctx = { ...this.context(), points: moving ? MOVING_POINTS : POINTS };
     const status = $("#tune-status");
     status.textContent = "Simulating…";
     this.plot.setAttribute("aria-busy", "true");
@@ -415,14 +473,20 @@ export class TuneTab {
       const responseAt = performance.now();
       this.lastResult = a;
       this.results = { a, pid, b };
-      for (const name of this.rows.keys()) this.clearParamError(name);
+      for (const name of this.rows.keys()) if (!this.badInputs.has(name)) this.clearParamError(name);
       this.clearErrors("simulate");
-      await this.draw();
+      await this.draw({ moving });
       const drawnAt = performance.now();
-      timing.draws += 1;
-      timing.samples.push({
-        total: drawnAt - changeAt, debounce: requestAt - changeAt, fetch: responseAt - requestAt, draw: drawnAt - responseAt,
-      });
+      if (settling) {
+        timing.settles = (timing.settles || 0) + 1;
+      } else {
+        timing.draws += 1;
+        timing.samples.push({
+          total: drawnAt - changeAt, debounce: requestAt - changeAt, fetch: responseAt - requestAt, draw: drawnAt - responseAt,
+          overlays: (pid ? 1 : 0) + (b ? 1 : 0), moving,
+        });
+      }
+      if (moving) { this.settlePending = true; this.settleSoon(); }
       timing.last = { rmse: a.rmse, iacs: a.iacs, at: drawnAt };
       status.textContent = a.diverged ? `Simulated: the closed loop diverged at t = ${fmt(a.t_end, 3)} s.`
         : `Simulated ${fmt(a.t_end, 3)} s in ${Math.round(responseAt - requestAt)} ms, drawn in ${Math.round(drawnAt - responseAt)} ms.`;
@@ -478,15 +542,31 @@ export class TuneTab {
     this.options?.clearErrors();
   }
 
-  async draw() {
+  /** The full run once a parameter stops moving: every point, axes fitted, the rotor panel. */
+  async settle() {
+    if (this.inFlight || this.dirty) { this.settleSoon(); return; }
+    try {
+      await this.simulate({ settling: true });
+    } finally {
+      this.settlePending = this.inFlight || this.dirty;
+      if (this.settlePending) this.settleSoon();
+    }
+  }
+
+  /** moving: the axes keep their ranges (no autorange, the costly part of a redraw) and the
+   * rotor panel waits for settle(). */
+  async draw({ moving = false } = {}) {
     const { a, pid, b } = this.results;
     const sources = [{ key: "a", result: a, label: `Fuzzy: ${this.source || "current"}` }];
     if (pid) sources.push({ key: "pid", result: pid });
     if (b) sources.push({ key: "b", result: b, label: this.compareB.label });
     this.renderMetrics(sources);
     const { traces, layout } = tuneFigure(sources);
+    if (moving) holdRanges(layout, this.plot.layout);
     await window.Plotly.react(this.plot, traces, layout, PLOT_CONFIG);
+    this.plot.dataset.held = String(moving);
     $("#tune-plot-empty").hidden = true;
+    if (moving) return;
     const rotors = rotorFigure(a);
     await window.Plotly.react(this.rotorPlot, rotors.traces, rotors.layout, PLOT_CONFIG);
     this.rotorPlot.dataset.limits = a.actuators?.limits ? a.actuators.limits.join(",") : "";
@@ -508,7 +588,7 @@ export class TuneTab {
         h("td", { class: "num metric-rmse" }, fmt(r.rmse, 5)),
         this.rotorCell(r.actuators),
         h("td", { class: "num metric-iacs" }, fmt(r.iacs, 5)),
-        h("td", {}, r.diverged ? h("span", { class: "warn" }, `⚠ diverged at t = ${fmt(r.t_end, 3)} s`) : "✓ stable"));
+        h("td", {}, r.diverged ? h("span", { class: "warn" }, icon("warn"), ` diverged at t = ${fmt(r.t_end, 3)} s`) : h("span", {}, icon("check"), " stable")));
     });
     const ref = SOURCE_STYLES.ref;
     rows.push(h("tr", { dataset: { source: "ref" }, class: "ref-row" },
@@ -530,16 +610,18 @@ export class TuneTab {
     const note = rotorNote(actuators);
     if (!note) return h("td", { class: "metric-rotors muted" }, "—");
     return h("td", { class: `metric-rotors rotor-note${note.exceeds ? " warn" : ""}`, dataset: { exceeds: String(note.exceeds) } },
-      note.exceeds ? `⚠ ${note.text}` : note.text);
+      note.exceeds ? [icon("warn"), ` ${note.text}`] : note.text);
   }
 
   /** What the 3D view should show: the same source, scenario, profile and options. */
   snapshot() {
     const ctx = this.context();
     const context = { scenario: ctx.scenario, profile: ctx.profile, options: ctx.options };
-    const body = { params: { ...this.params }, controller: "fuzzy", ...context };
-    if (this.compareB) body.compare = { ...this.compareB.body, controller: "fuzzy", ...context };
-    else if ($("#t-pid").checked) body.compare = { preset: pidPresetFor(ctx.profile), controller: "pid", ...context };
+    // the 3D view labels each run with what it is: "job #3's best", "preset X, edited", "PID baseline"
+    const label = (text) => String(text).slice(0, 80);
+    const body = { params: { ...this.params }, controller: "fuzzy", label: label(this.source || "current parameters"), ...context };
+    if (this.compareB) body.compare = { ...this.compareB.body, controller: "fuzzy", label: label(this.compareB.label.replace(/^B: /, "")), ...context };
+    else if ($("#t-pid").checked) body.compare = { preset: pidPresetFor(ctx.profile), controller: "pid", label: "PID baseline", ...context };
     return body;
   }
 

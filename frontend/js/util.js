@@ -62,13 +62,48 @@ export function secondsBetween(startIso, endIso) {
   return Math.max(0, (end - start) / 1000);
 }
 
+// Symbols as inline SVG: drawn by the page itself, so no glyph depends on a font the system
+// may lack (Debian's Chromium drew U+23F3 as an empty box).
+const SVG_NS = "http://www.w3.org/2000/svg";
+const ICON_PATHS = {
+  clock: ["M8 1.5a6.5 6.5 0 1 0 0 13a6.5 6.5 0 1 0 0-13z", "M8 4v4l3 2"],
+  play: ["M4 2.5l9 5.5l-9 5.5z"],
+  check: ["M2.5 8.5l3.5 3.5l7.5-8"],
+  cross: ["M3.5 3.5l9 9M12.5 3.5l-9 9"],
+  square: ["M3.5 3.5h9v9h-9z"],
+  warn: ["M8 1.8l6.8 12H1.2z", "M8 6v4M8 11.6v.6"],
+  star: ["M8 1.5l1.9 4.2l4.6.5l-3.4 3.1l1 4.5L8 11.5l-4.1 2.3l1-4.5L1.5 6.2l4.6-.5z"],
+  dot: ["M8 4a4 4 0 1 0 0 8a4 4 0 1 0 0-8z"],
+};
+const FILLED = new Set(["play", "square", "star", "dot"]);
+
+/** A 1em symbol (aria-hidden: the words beside it carry the meaning). */
+export function icon(name, { hollow = false } = {}) {
+  const svg = document.createElementNS(SVG_NS, "svg");
+  svg.setAttribute("viewBox", "0 0 16 16");
+  svg.setAttribute("class", `icon icon-${name}`);
+  svg.setAttribute("aria-hidden", "true");
+  svg.setAttribute("focusable", "false");
+  for (const d of ICON_PATHS[name] || ICON_PATHS.dot) {
+    const path = document.createElementNS(SVG_NS, "path");
+    path.setAttribute("d", d);
+    const fill = FILLED.has(name) && !hollow;
+    path.setAttribute("fill", fill ? "currentColor" : "none");
+    path.setAttribute("stroke", "currentColor");
+    path.setAttribute("stroke-width", fill ? "1" : "1.8");
+    path.setAttribute("stroke-linecap", "round");
+    path.setAttribute("stroke-linejoin", "round");
+    svg.append(path);
+  }
+  return svg;
+}
+
 // Status words with a symbol, so the state never depends on colour alone.
-const STATUS_SYMBOL = {
-  queued: "⏳", running: "▶", completed: "✓", failed: "✗", cancelled: "■", interrupted: "⚠",
+const STATUS_ICON = {
+  queued: "clock", running: "play", completed: "check", failed: "cross", cancelled: "square", interrupted: "warn",
 };
 export function statusBadge(status) {
-  return h("span", { class: `status status-${status}` },
-    h("span", { "aria-hidden": "true", class: "status-symbol" }, STATUS_SYMBOL[status] || "•"), " ", status);
+  return h("span", { class: `status status-${status}` }, icon(STATUS_ICON[status] || "dot"), " ", status);
 }
 export const ACTIVE_STATUSES = new Set(["queued", "running"]);
 
@@ -92,4 +127,28 @@ export function median(values) {
   const s = [...values].sort((a, b) => a - b);
   const m = Math.floor(s.length / 2);
   return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
+}
+
+/**
+ * Read a number field: {value} (undefined when left empty) or {error}. An unparsable entry is
+ * an error, never another value (a number input reports "1e" as badInput with value "").
+ * @param {HTMLInputElement} input
+ * @param {{name: string, integer?: boolean, min?: number, max?: number}} rule
+ */
+export function readNumberField(input, { name, integer = false, min, max }) {
+  const raw = input.value.trim();
+  if (input.validity?.badInput) return { error: `${name}: not a number` };
+  if (raw === "") return { value: undefined };
+  const value = Number(raw);
+  if (!Number.isFinite(value)) return { error: `${name}: not a number (${JSON.stringify(raw)})` };
+  if (integer && !Number.isInteger(value)) return { error: `${name}: must be a whole number, got ${raw}` };
+  if (min !== undefined && min !== null && min !== "" && value < Number(min)) return { error: `${name}: must be at least ${min}, got ${raw}` };
+  if (max !== undefined && max !== null && max !== "" && value > Number(max)) return { error: `${name}: must be at most ${max}, got ${raw}` };
+  return { value };
+}
+
+/** A message without its leading "field: " (the field's own label already names it). */
+export function withoutField(msg, field) {
+  const prefix = `${field}: `;
+  return msg.startsWith(prefix) ? msg.slice(prefix.length) : msg;
 }

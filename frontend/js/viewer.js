@@ -1,7 +1,7 @@
 // 3D tab: the viser view (GET /api/viewer), embedded; "Show in 3D" posts the Tune tab's state.
 import { api, hasRoute } from "./api.js";
 import { bus } from "./store.js";
-import { h, $, fmt } from "./util.js";
+import { h, $, fmt, icon } from "./util.js";
 
 /** How long each shown run held a rotor at its limit (its disc turns red in the 3D view). */
 function saturationText(status) {
@@ -39,7 +39,7 @@ export class ViewerTab {
     this.available = false;
     this.status(`3D viewer unavailable: ${reason}`, "error-text");
     $("#viewer-box").replaceChildren(h("div", { class: "viewer-empty", id: "viewer-unavailable" },
-      h("p", {}, "⚠ The 3D viewer is not available on this server."),
+      h("p", {}, icon("warn"), " The 3D viewer is not available on this server."),
       h("p", { class: "muted" }, reason)));
     $("#v-send").disabled = true;
     $("#v-open").hidden = true;

@@ -107,28 +107,52 @@ def test_job_running_at_page_open_is_picked_up_and_can_be_cancelled(page, api):
     assert page.get_attribute(f"#job-row-{job['id']}", "data-status") == "cancelled"
 
 
-def test_bad_values_show_the_api_message_inline(page, api, console):
+def test_bad_values_are_named_all_at_once_and_each_once(page, api, console):
     console.allow(r"status of 422")
     open_dashboard(page)
+    before = api.get("api/jobs").json()["total"]
     fill_job_form(page, population=1)
     page.fill("#f-hp-w0", "7")
-    body = page.evaluate("window.__heli.modules.optimize.body()")
-    detail = api.post("api/jobs", json=body).json()["detail"]
-    expected = {tuple(d["loc"][1:]): d["msg"] for d in detail}
+    page.fill("#f-iterations", "")
+    page.focus("#f-iterations")
+    page.keyboard.type("1e")  # not a number: an error, never another value
+    posted = []
+    page.on("request", lambda r: posted.append(r.url) if r.method == "POST" and r.url.endswith("/api/jobs") else None)
     page.click("#start-job")
     page.wait_for_selector("#job-form-errors:not([hidden])")
-    if ("population",) in expected:
-        assert expected[("population",)] in page.inner_text("#err-population")
-        assert page.get_attribute("#f-population", "aria-invalid") == "true"
-    if ("hyperparameters", "w0") in expected:
-        assert expected[("hyperparameters", "w0")] in page.inner_text("#f-hp-w0-err")
-    assert expected, detail
-    summary = page.inner_text("#job-form-errors")
-    for msg in expected.values():
-        assert msg in summary
-    # The focus goes to the first invalid field; fixing it clears its message.
+    # every field's problem in the same round, hyperparameters included; each field named once
+    w0 = next(hp for hp in next(a for a in api.get("api/algorithms").json() if a["name"] == "pso")["hyperparameters"]
+              if hp["name"] == "w0")
+    assert "not a number" in page.inner_text("#err-iterations")
+    assert "at least" in page.inner_text("#err-population")
+    assert f"at most {w0['high']:g}" in page.inner_text("#f-hp-w0-err")
+    summary = page.locator("#job-form-errors li").all_inner_texts()
+    for field in ("iterations", "population", "hyperparameters.w0"):
+        lines = [line for line in summary if line.startswith(f"{field}:")]
+        assert len(lines) == 1 and lines[0].count(f"{field.split('.')[-1]}:") == 1, summary
+    for selector in ("#err-iterations", "#err-population", "#f-hp-w0-err"):
+        assert ":" not in page.inner_text(selector).split(" ")[0], "the message under a field does not repeat it"
+    assert page.get_attribute("#f-population", "aria-invalid") == "true"
+    assert not posted and api.get("api/jobs").json()["total"] == before, "nothing was sent or stored"
+    # Fixing a field clears its message.
     page.fill("#f-population", "8")
     assert page.inner_text("#err-population") == ""
+    # What only the service can judge (the work of the whole job) comes back inline, named once.
+    page.fill("#f-hp-w0", "0.9")
+    page.fill("#f-iterations", "2000")
+    page.fill("#f-population", "200")
+    page.fill("#job-opt-t_final", "120")
+    body = page.evaluate("window.__heli.modules.optimize.body()")
+    response = api.post("api/jobs", json=body)
+    assert response.status_code == 422, response.text
+    expected = {tuple(d["loc"][1:]): d["msg"] for d in response.json()["detail"]}
+    page.click("#start-job")
+    page.wait_for_function("() => document.querySelector('#job-form-errors li')")
+    summary = page.locator("#job-form-errors li").all_inner_texts()
+    assert sorted(summary) == sorted(expected.values())
+    field = next(iter(expected))[0]
+    assert page.inner_text(f"#err-{field}") == expected[(field,)].removeprefix(f"{field}: ")
+    assert api.get("api/jobs").json()["total"] == before
 
     # Tune: a value beyond the limits goes to the API, whose message shows under the parameter.
     page.click("#tab-tune")
@@ -147,6 +171,26 @@ def test_bad_values_show_the_api_message_inline(page, api, console):
 
 # ---------------------------------------------------------------------------------- Tune
 
+def slider_latency(page, name: str, what: str, steps: int = 12) -> dict:
+    """Move a slider `steps` times by the keyboard, each after the last redraw; print the page's
+    own timing (median total and its parts) and keep it in test-artifacts."""
+    slider = page.locator(f"#p-slider-{name}")
+    page.evaluate("window.__heliTiming.samples.length = 0")
+    for _ in range(steps):
+        draws = page.evaluate("window.__heliTiming.draws")
+        slider.focus()
+        page.keyboard.press("ArrowRight")
+        page.wait_for_function(f"() => window.__heliTiming.draws > {draws}")
+    samples = page.evaluate("window.__heliTiming.samples")
+    report = {key: round(statistics.median(s[key] for s in samples), 1) for key in ("total", "debounce", "fetch", "draw")}
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    slug = what.replace(" ", "_").replace(",", "")
+    (ARTIFACTS / f"slider_latency_{slug}.json").write_text(json.dumps({"median_ms": report, "samples": samples}, indent=1))
+    print(f"\nslider -> redraw ({what}): median {report['total']} ms over {len(samples)} changes "
+          f"(debounce {report['debounce']}, simulate request(s) {report['fetch']}, Plotly.react {report['draw']})")
+    return report
+
+
 def test_tune_change_resimulates_and_redraws(page, api):
     open_dashboard(page, "tune")
     page.wait_for_function("() => window.__heliTiming.draws >= 1")
@@ -164,24 +208,11 @@ def test_tune_change_resimulates_and_redraws(page, api):
         })""")
 
     # Slider -> redraw latency from the page's default (the first preset), measured in the page
-    # (window.__heliTiming); reported, not asserted.
+    # (window.__heliTiming); reported, not asserted (the machine is shared).
     initial = state()
     start = float(page.input_value("#p-num-K_eps"))
-    slider = page.locator("#p-slider-K_eps")
-    page.evaluate("window.__heliTiming.samples.length = 0")
-    for _ in range(12):
-        draws = page.evaluate("window.__heliTiming.draws")
-        slider.focus()
-        page.keyboard.press("ArrowRight")
-        page.wait_for_function(f"() => window.__heliTiming.draws > {draws}")
-    samples = page.evaluate("window.__heliTiming.samples")
-    totals = [s["total"] for s in samples]
-    report = {key: round(statistics.median(s[key] for s in samples), 1) for key in ("total", "debounce", "fetch", "draw")}
-    ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    (ARTIFACTS / "slider_latency.json").write_text(json.dumps({"median_ms": report, "samples": samples}, indent=1))
-    print(f"\nslider -> redraw: median {report['total']} ms over {len(totals)} changes "
-          f"(debounce {report['debounce']}, simulate request {report['fetch']}, Plotly.react {report['draw']})")
-    # 12 steps of 0.1, the first one snapping to the slider's 0.1 grid
+    report = slider_latency(page, "K_eps", "fuzzy alone")
+    # 12 steps of 0.1, the first one snapping    # 12 steps of 0.1, the first one snapping to the slider's 0.1 grid
     assert start + 1.1 - 1e-9 <= float(page.input_value("#p-num-K_eps")) <= start + 1.2 + 1e-9
     moved = state()
     assert moved["rmse"] != initial["rmse"] and moved["y"] != initial["y"], "the slider changed plot and RMSE"
@@ -206,6 +237,12 @@ def test_tune_change_resimulates_and_redraws(page, api):
     assert set(names) == {"ref", "a", "pid"}
     page.select_option("#t-scenario", "nominal")
     page.wait_for_function(f"() => window.__heliTiming.draws > {draws + 1}")
+    # With the PID and a pinned set B overlaid: the same slider loop, reported.
+    draws = page.evaluate("window.__heliTiming.draws")
+    page.click("#t-snapshot")
+    page.wait_for_selector("#metrics tr[data-source=b]")
+    page.wait_for_function(f"() => window.__heliTiming.draws > {draws}")
+    slider_latency(page, "K_psi", "PID and B overlays")
     screenshot(page, "tune")
 
 
@@ -321,16 +358,16 @@ def test_keyboard_focus_order_and_tabs(page):
     page.keyboard.press("Tab")
     assert page.evaluate("document.activeElement.id") == "tab-optimize"
     order = []
-    for _ in range(11):
+    for _ in range(12):
         page.keyboard.press("Tab")
         order.append(page.evaluate("document.activeElement.id"))
-    assert order == ["f-algorithm", "f-iterations", "f-population", "f-seed", "f-profile", "f-scenario",
+    assert order == ["theme-toggle", "f-algorithm", "f-iterations", "f-population", "f-seed", "f-profile", "f-scenario",
                      "f-bound-policy", "f-label", "f-robust", "f-effort-weight", "f-step-check"]  # aggregate: robust only
     # Arrow keys move between tabs (WAI-ARIA tabs pattern); the hash follows.
     page.focus("#tab-optimize")
     page.keyboard.press("ArrowRight")
     assert page.evaluate("document.activeElement.id") == "tab-tune"
-    assert page.locator("#panel-tune").is_visible() and page.url.endswith("#tune")
+    assert page.locator("#panel-tune").is_visible() and page.url.endswith("#/tune")
     page.keyboard.press("End")
     assert page.evaluate("document.activeElement.id") == "tab-viewer"
     page.keyboard.press("Home")

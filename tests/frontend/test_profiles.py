@@ -30,9 +30,10 @@ def wait_redraw(page, before: int) -> None:
 
 def settle(page) -> None:
     """Wait until no simulation is in flight or queued, so the plot shows the latest inputs."""
-    page.wait_for_function("() => { const t = window.__heli.modules.tune; return !t.inFlight && !t.dirty; }")
+    idle = "() => { const t = window.__heli.modules.tune; return !t.inFlight && !t.dirty && !t.settlePending; }"
+    page.wait_for_function(idle)
     page.wait_for_timeout(100)
-    page.wait_for_function("() => { const t = window.__heli.modules.tune; return !t.inFlight && !t.dirty; }")
+    page.wait_for_function(idle)
 
 
 def rig(api) -> dict:
@@ -110,7 +111,7 @@ def test_the_rotor_panel_draws_the_rig_limits_and_a_demand_beyond_them_is_named(
     limit = rig_profile["options"]["rotor_thrust_max"]
     tune_on(page, preset["name"])
     note = page.inner_text("#metrics tr[data-source=a] .metric-rotors")
-    assert note == (f"⚠ needs {js_fmt3(paper_run['actuators']['peak_demand'])} N; the {rig_profile['label']}'s "
+    assert note.strip() == (f"needs {js_fmt3(paper_run['actuators']['peak_demand'])} N; the {rig_profile['label']}'s "
                     f"rotors give {js_fmt3(limit)} N")
     assert page.get_attribute("#metrics tr[data-source=a] .metric-rotors", "data-exceeds") == "true"
     figure = page.evaluate("() => { const gd = document.querySelector('#tune-rotors');"
@@ -129,7 +130,7 @@ def test_the_rotor_panel_draws_the_rig_limits_and_a_demand_beyond_them_is_named(
     assert all(abs(v) <= limit + 1e-12 for series in figure["applied"] for v in series if v is not None)
     assert max(abs(v) for series in figure["demanded"] for v in series if v is not None) > limit
     note = page.inner_text("#metrics tr[data-source=a] .metric-rotors")
-    assert note.startswith("⚠ needs ") and "held at the limit" in note
+    assert note.strip().startswith("needs ") and "held at the limit" in note
     screenshot(page, "tune-rig-rotors")
 
 
