@@ -9,6 +9,8 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 WARM := $(VENV)/.warm
+# axe-core (npm registry) for the dashboard's accessibility test, pinned in tests/frontend/axe
+AXE := tests/frontend/axe/node_modules/axe-core/axe.min.js
 
 # time box of one `make mutants` [s]; the next one resumes where it stopped
 MUTANTS_SECONDS ?= 3600
@@ -27,9 +29,13 @@ $(WARM): $(STAMP) $(wildcard heli_core/*.py)
 	$(PY) -m heli_core.warmup
 	touch $(WARM)
 
+$(AXE): tests/frontend/axe/package.json tests/frontend/axe/package-lock.json
+	cd tests/frontend/axe && npm ci --no-audit --no-fund
+	touch $(AXE)
+
 install: $(STAMP)
 
-setup: $(WARM)
+setup: $(WARM) $(AXE)
 
 run: setup
 	$(VENV)/bin/helitune serve

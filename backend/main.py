@@ -20,6 +20,7 @@ from heli_core.simulate import simulate
 
 from .api.errors import BodySizeLimit, install_error_handlers
 from .api import fairness, security
+from .api.compression import PLOTLY_CACHE_CONTROL, StaticCompression
 from .api.contract import contract_openapi
 from .api.errors import MALFORMED, api_fallback
 from .api.routes import catalogue, jobs, simulate as simulate_routes, streams, viewer as viewer_routes, viewer_proxy
@@ -73,6 +74,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.sockets = fairness.SocketCounter(settings.client_max_websockets)
     install_error_handlers(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(StaticCompression)
     app.add_middleware(security.SecurityHeaders)
     if settings.cors_origins:  # closed unless configured
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,
@@ -90,7 +92,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.get("/vendor/plotly.min.js", include_in_schema=False)
     async def plotly_js() -> FileResponse:
         return FileResponse(PLOTLY_JS, media_type="text/javascript",
-                            headers={"cache-control": "public, max-age=86400"})
+                            headers={"cache-control": PLOTLY_CACHE_CONTROL})
 
     # last: the dashboard at / (index.html for directories)
     app.mount("/", StaticFiles(directory=settings.frontend_dir, html=True, check_dir=False), name="frontend")

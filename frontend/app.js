@@ -52,8 +52,10 @@ function showTab(name) {
 
 /** A click or a key on a tab: go to the tab's plain route (a history entry). */
 function goToTab(name, { focus = false } = {}) {
-  showTab(name); // at once; the hashchange that follows runs the route's handler
+  // the new history entry first (a tab's onShow may rewrite it), then the tab at once;
+  // the hashchange that follows runs the route's handler
   navigate(TAB_HASH[name] || `#/${name}`);
+  showTab(name);
   if (focus) $(`#tab-${name}`).focus();
 }
 

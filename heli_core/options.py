@@ -33,10 +33,51 @@ class OptionSpec:
     low: float | None = None
     high: float | None = None
 
+    @property
+    def unit(self) -> str:
+        """The unit the description starts with ("[s] final time T." -> "s"); "" when none."""
+        if self.description.startswith("[") and "]" in self.description:
+            return self.description[1:self.description.index("]")]
+        return ""
+
+    @property
+    def label(self) -> str:
+        """A readable name for forms (OPTION_LABELS), the name itself when none is given."""
+        return OPTION_LABELS.get(self.name, self.name)
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["choices"] = list(self.choices)
+        d["label"] = self.label
+        d["unit"] = self.unit
         return d
+
+
+# What a form shows for each option (the API serves it as `label`, beside `unit`).
+OPTION_LABELS: dict[str, str] = {
+    "k_role": "Role of the gains K",
+    "pitch_rate_reference": "Pitch reference rate",
+    "pitch_filter_bandwidth": "Pitch derivative filter bandwidth",
+    "reference_shift": "Reference time shift",
+    "reference_rate": "Reference steepness",
+    "roll_limit": "Roll range limit",
+    "pitch_limit_deg": "Pitch range limit",
+    "mass_model": "Mass change scales",
+    "disturbance_channel": "Disturbances act on",
+    "lyapunov_q": "Lyapunov weight q",
+    "integrator": "Integrator",
+    "dt": "Integration step",
+    "t_final": "Final time T",
+    "divergence_angle": "Divergence angle",
+    "gravity_sign": "Gravity sign",
+    "rotor_limits": "Rotor thrust limits",
+    "rotor_thrust_min": "Rotor thrust minimum",
+    "rotor_thrust_max": "Rotor thrust maximum",
+    "controller_rate_hz": "Controller sampling rate",
+    "plant_substeps": "Plant substeps per sample",
+    "reference_amplitude_roll": "Roll reference amplitude",
+    "reference_amplitude_yaw": "Yaw reference amplitude",
+}
 
 
 OPTION_SPECS: tuple[OptionSpec, ...] = (

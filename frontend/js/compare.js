@@ -2,7 +2,8 @@
 import { api, hasRoute } from "./api.js";
 import { bus, catalog, sortedJobs, watchHistory, historyOf, algorithmLabel, jobTitle } from "./store.js";
 import { h, $, fmt, fmtSeconds, icon, PALETTE, DASHES } from "./util.js";
-import { convergenceLayout, PLOT_CONFIG } from "./plots.js";
+import { convergenceLayout, observeChart, PLOT_CONFIG } from "./plots.js";
+import { route, navigate, hashFor } from "./router.js";
 
 export class CompareTab {
   constructor() {
@@ -19,6 +20,25 @@ export class CompareTab {
     $("#c-all").addEventListener("click", () => { for (const j of this.finished()) this.selected.add(j.id); this.renderList(); });
     $("#c-none").addEventListener("click", () => { this.selected.clear(); this.renderList(); });
     $("#c-refresh").addEventListener("click", () => { this.renderList(); this.loadCampaigns(); });
+    bus.on("theme", () => { if (this.shown) this.scheduleChart(); });
+    observeChart(this.chart);
+    route("/compare", "compare", (params, query) => this.fromRoute(query));
+  }
+
+  /** #/compare?jobs=3,5: exactly those jobs selected (every other finished job offered, unticked). */
+  fromRoute(query) {
+    const wanted = query.get("jobs");
+    if (wanted === null) return;
+    this.selected = new Set(wanted.split(",").map(Number).filter((n) => Number.isInteger(n) && n > 0));
+    this.linked = true; // finished jobs are offered unticked, not added to the link's selection
+    if (this.shown) this.renderList();
+  }
+
+  /** Keep the URL naming the selection (no history entry for each tick). */
+  recordRoute() {
+    if (document.body.dataset.tab !== "compare") return;
+    const ids = [...this.selected].sort((a, b) => a - b);
+    navigate(hashFor("compare", { jobs: ids.join(",") || undefined }), { replace: true });
   }
 
   onShow() {
@@ -37,7 +57,7 @@ export class CompareTab {
   renderList() {
     const finished = this.finished();
     for (const j of finished) {
-      if (!this.known.has(j.id)) { this.known.add(j.id); this.selected.add(j.id); }
+      if (!this.known.has(j.id)) { this.known.add(j.id); if (!this.linked) this.selected.add(j.id); }
     }
     const box = $("#c-jobs");
     if (!finished.length) {
@@ -58,6 +78,7 @@ export class CompareTab {
   }
 
   renderResults() {
+    this.recordRoute();
     for (const id of this.selected) watchHistory(id);
     this.scheduleChart();
     this.renderTable();
@@ -94,7 +115,8 @@ export class CompareTab {
     });
     $("#c-chart-empty").hidden = ids.length > 0;
     this.chart.dataset.traces = traces.length;
-    window.Plotly.react(this.chart, traces, convergenceLayout({ uirevision: "compare" }, !ids.length), PLOT_CONFIG);
+    const last = Math.max(0, ...traces.map((t) => t.x.at(-1) ?? 0));
+    window.Plotly.react(this.chart, traces, convergenceLayout({ uirevision: "compare" }, !ids.length, last), PLOT_CONFIG);
   }
 
   renderTable() {

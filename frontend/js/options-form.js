@@ -31,7 +31,7 @@ export class OptionsForm {
       let input;
       if (spec.kind === "choice") {
         input = h("select", { id, name: spec.name, "aria-describedby": `${hintId} ${errId}` },
-          spec.choices.map((c) => h("option", { value: c, selected: c === value }, c)));
+          spec.choices.map((c) => h("option", { value: c, selected: c === value }, c.replaceAll("_", " "))));
       } else if (spec.kind === "bool") {
         input = h("input", { id, name: spec.name, type: "checkbox", "aria-describedby": `${hintId} ${errId}` });
         input.checked = Boolean(value);
@@ -44,8 +44,11 @@ export class OptionsForm {
       const limits = spec.kind === "float" ? ` Range ${spec.low}..${spec.high}, default ${spec.default}.`
         : ` Default ${spec.default}.`;
       const err = h("p", { class: "field-error", id: errId });
+      // a readable label with its unit (GET /api/options), the option's name as a tooltip
+      const text = `${spec.label || spec.name}${spec.unit ? ` [${spec.unit}]` : ""}`;
+      const label = h("label", { for: id, title: spec.name }, text);
       const field = h("div", { class: `field option-field kind-${spec.kind}` },
-        spec.kind === "bool" ? [input, h("label", { for: id }, spec.name)] : [h("label", { for: id }, spec.name), input],
+        spec.kind === "bool" ? [input, label] : [label, input],
         h("p", { class: "hint", id: hintId, title: spec.description }, `${spec.equation}.${limits}`),
         err);
       this.inputs.set(spec.name, input);

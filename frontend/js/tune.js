@@ -488,8 +488,10 @@ export class TuneTab {
       }
       if (moving) { this.settlePending = true; this.settleSoon(); }
       timing.last = { rmse: a.rmse, iacs: a.iacs, at: drawnAt };
-      status.textContent = a.diverged ? `Simulated: the closed loop diverged at t = ${fmt(a.t_end, 3)} s.`
-        : `Simulated ${fmt(a.t_end, 3)} s in ${Math.round(responseAt - requestAt)} ms, drawn in ${Math.round(drawnAt - responseAt)} ms.`;
+      status.textContent = this.badInputs.size
+        ? `Not simulated: ${[...this.badInputs].map(prettyName).join(", ")} is not a number; the plot keeps its last valid value.`
+        : a.diverged ? `Simulated: the closed loop diverged at t = ${fmt(a.t_end, 3)} s.`
+          : `Simulated ${fmt(a.t_end, 3)} s in ${Math.round(responseAt - requestAt)} ms, drawn in ${Math.round(drawnAt - responseAt)} ms.`;
       bus.emit("tune-simulated", this.snapshot());
     } catch (err) {
       this.handleError(err);
@@ -598,7 +600,7 @@ export class TuneTab {
       h("td", { colspan: 4, class: "muted small" }, "Top row: outputs vs references · middle: tracking errors · bottom: control signals")));
     const table = h("table", { class: "metrics-table", id: "metrics-table" },
       h("caption", { class: "visually-hidden" }, "RMSE and IACS of the simulated controllers"),
-      h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Controller"), h("th", { scope: "col", class: "num" }, "RMSE"),
+      h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Controller"), h("th", { scope: "col", class: "num" }, "RMSE [rad]"),
         h("th", { scope: "col" }, "Rotors"), h("th", { scope: "col", class: "num" }, "IACS"), h("th", { scope: "col" }, "Run"))),
       h("tbody", {}, rows));
     box.replaceChildren(table);
