@@ -12,11 +12,34 @@ function saturationText(status) {
   return held.length ? ` Rotors at their limit (red disc): ${held.join("; ")}.` : "";
 }
 
+/** This browser tab's name in the shared scene (kept for the tab's life in sessionStorage). */
+export function tabName() {
+  let name = sessionStorage.getItem("helitune.viewerTab");
+  if (!name) {
+    name = `browser tab ${Math.random().toString(36).slice(2, 6)}`;
+    sessionStorage.setItem("helitune.viewerTab", name);
+  }
+  return name;
+}
+
+const clock = (iso) => (iso ? new Date(iso).toLocaleTimeString() : "?");
+
 export class ViewerTab {
   constructor(getSnapshot) {
     this.getSnapshot = getSnapshot;
     this.available = null; // null unknown, true, false
     this.url = null;
+    this.myLoadAt = null; // loaded_at of this tab's last load
+    this.poll = null;
+  }
+
+  /** Who the shared scene shows: this tab's run, or another browser's (and since when). */
+  ownerText(info) {
+    if (!info.loaded || !info.loaded_at) return "";
+    if (info.loaded_by === tabName() && info.loaded_at === this.myLoadAt) return ` The scene shows your run (${tabName()}, ${clock(info.loaded_at)}).`;
+    const who = info.loaded_by || "another client";
+    const replaced = this.myLoadAt ? " It replaced your run: the scene is shared by every browser." : "";
+    return ` The scene shows a run loaded by ${who} at ${clock(info.loaded_at)}.${replaced}`;
   }
 
   init() {
@@ -27,6 +50,22 @@ export class ViewerTab {
 
   onShow() {
     if (this.available === null) this.refresh(false);
+    // while the tab is open, notice when another browser replaces the shared scene
+    clearInterval(this.poll);
+    this.poll = setInterval(() => {
+      if (document.body.dataset.tab !== "viewer") { clearInterval(this.poll); return; }
+      if (this.available) this.checkOwner();
+    }, 3000);
+  }
+
+  async checkOwner() {
+    try {
+      const info = await api.get("api/viewer");
+      if (this.myLoadAt && info.loaded_at !== this.myLoadAt) {
+        this.status(`Another browser replaced the scene.${this.ownerText(info)}`, "warn");
+        this.myLoadAt = null;
+      }
+    } catch { /* the next refresh says what is wrong */ }
   }
 
   status(text, kind = "") {
@@ -65,7 +104,7 @@ export class ViewerTab {
       this.available = true;
       $("#v-send").disabled = false;
       this.show(this.fixUrl(info.url), force);
-      this.status(`Viewer at ${info.url}: ${info.clients ?? 0} client(s), ${info.loaded ? "a run is loaded" : "nothing loaded yet; use Show in 3D on the Tune tab"}.`);
+      this.status(`Viewer at ${info.url}: ${info.clients ?? 0} client(s), ${info.loaded ? "a run is loaded" : "nothing loaded yet; use Show in 3D on the Tune tab"}.` + this.ownerText(info));
     } catch (err) {
       this.unavailable(err.message);
     }
@@ -90,12 +129,16 @@ export class ViewerTab {
     try {
       const declared = await hasRoute("/api/viewer/load");
       if (declared === false) { this.unavailable("this server has no /api/viewer/load endpoint."); return; }
-      const res = await api.post("api/viewer/load", body);
+      const before = await api.get("api/viewer").catch(() => null);
+      const res = await api.post("api/viewer/load", { ...body, loaded_by: tabName() });
+      this.myLoadAt = res.loaded_at;
+      const other = before?.loaded && before.loaded_by !== tabName() && before.loaded_at
+        ? ` This replaced the run ${before.loaded_by || "another client"} loaded at ${clock(before.loaded_at)} (the scene is shared).` : "";
       this.available = true;
       $("#v-send").disabled = false;
       if (res.url) this.show(this.fixUrl(res.url), false);
       this.status(`Showing the Tune tab's run (${body.scenario}, profile ${body.profile ?? "default"}` +
-        `${body.compare ? ", with comparison" : ""}); duration ${fmt(res.duration, 3)} s.` + saturationText(res));
+        `${body.compare ? ", with comparison" : ""}); duration ${fmt(res.duration, 3)} s.` + saturationText(res) + other);
     } catch (err) {
       if (err.status === 404 || err.status === 503 || err.status === 0) this.unavailable(err.message);
       else this.status(`Could not load the run into the 3D viewer: ${err.message}`, "error-text");

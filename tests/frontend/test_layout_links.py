@@ -357,3 +357,30 @@ def test_static_files_are_gzipped_and_plotly_is_cached(api):
     assert len(plotly.content) > 3 * plotly.num_bytes_downloaded, "decoded size vs gzipped size"
     # the API is left as it is
     assert api.get("api/scenarios", headers={"accept-encoding": "gzip"}).headers.get("content-encoding") is None
+
+
+def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser, base_url):
+    pages = []
+    contexts = [browser.new_context(viewport={"width": 1280, "height": 800}) for _ in range(2)]
+    try:
+        for context in contexts:
+            pg = context.new_page()
+            pg.goto(base_url + "#/tune")
+            pg.wait_for_selector("body[data-ready=true]")
+            pg.wait_for_function("() => window.__heliTiming.draws >= 1")
+            pages.append(pg)
+        first, second = pages
+        first.click("#t-3d")
+        first.wait_for_function("() => document.querySelector('#viewer-status').textContent.startsWith('Showing')")
+        second.click("#t-3d")
+        second.wait_for_function("() => document.querySelector('#viewer-status').textContent.startsWith('Showing')")
+        names = [pg.evaluate("sessionStorage.getItem('helitune.viewerTab')") for pg in pages]
+        assert names[0] != names[1]
+        assert f"replaced the run {names[0]} loaded at" in second.inner_text("#viewer-status")
+        # the first browser is told, within its next status check
+        first.wait_for_function("() => document.querySelector('#viewer-status').textContent.includes('Another browser replaced')",
+                                timeout=15_000)
+        assert f"loaded by {names[1]}" in first.inner_text("#viewer-status")
+    finally:
+        for context in contexts:
+            context.close()

@@ -8,6 +8,7 @@ given. The viser server itself lives on app.state.viewer (started by the lifespa
 
 from __future__ import annotations
 
+from datetime import datetime, timezone
 from typing import Annotated, Any
 
 import anyio
@@ -48,6 +49,9 @@ class ViewerLoadRequest(ViewerSource):
 
     compare: ViewerSource | None = Field(None, description="a second run, shown beside the first (/b)")
     autoplay: bool = Field(True, description="start playing at once")
+    loaded_by: Annotated[str, Field(min_length=1, max_length=80)] | None = Field(
+        None, description="who loads (the dashboard sends a name for its browser tab): the scene is shared, "
+                          "so GET /api/viewer says who loaded it and when")
 
 
 class Helicopter(BaseModel):
@@ -77,6 +81,8 @@ class ViewerStatus(BaseModel):
     fps: float = Field(description="target frames per second of the playback")
     frames_sent: int
     helicopters: list[Helicopter]
+    loaded_by: str | None = Field(None, description="the loaded_by of the last load (null: not given)")
+    loaded_at: str | None = Field(None, description="UTC ISO time of the last load")
 
 
 class ViewerLoadResponse(ViewerStatus):
@@ -93,7 +99,8 @@ def get_viewer(request: Request) -> ViewerService:
 
 
 def status_of(viewer: ViewerService, request: Request) -> dict[str, Any]:
-    return viewer.status() | {"url": viewer_url(request)}
+    owner = getattr(request.app.state, "viewer_owner", None) or {}
+    return viewer.status() | {"url": viewer_url(request), "loaded_by": owner.get("by"), "loaded_at": owner.get("at")}
 
 
 def _with_prefix(exc: RequestValidationError, prefix: str) -> RequestValidationError:
@@ -119,7 +126,7 @@ def resolve(source: ViewerSource, settings: Any, jobs: JobManager, where: str | 
             name = f"job {job.id} ({job.request.algorithm})"
         else:
             name = f"preset {source.preset}" if source.preset else "custom parameters"
-        body = SimulateRequest.model_validate(source.model_dump(exclude={"label", "compare", "autoplay"},
+        body = SimulateRequest.model_validate(source.model_dump(exclude={"label", "compare", "autoplay", "loaded_by"},
                                                                 exclude_unset=True))
         call = normalize_simulation(body, settings, job_request, job_params)
     except RequestValidationError as exc:
@@ -163,6 +170,9 @@ async def load_route(body: ViewerLoadRequest, request: Request, settings: Settin
     await anyio.to_thread.run_sync(
         lambda: viewer.load(results[0], results[1] if len(results) > 1 else None, titles=titles,
                             autoplay=body.autoplay))
+    # one scene for every browser: record who replaced it, so the others can say so
+    request.app.state.viewer_owner = {"by": body.loaded_by,
+                                      "at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
     return status_of(viewer, request)
 
 
