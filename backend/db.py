@@ -15,6 +15,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 STATUSES = ("queued", "running", "completed", "failed", "cancelled", "interrupted")
 ACTIVE_STATUSES = ("queued", "running")
 TERMINAL_STATUSES = ("completed", "failed", "cancelled", "interrupted")
@@ -73,6 +75,22 @@ MIGRATIONS = {  # from version n to n + 1
 }
 HISTORY_COLUMNS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t")
 
+# ---- every evaluated candidate of a job (issue 15's analysis views): a table of its own,
+# created if missing (no schema version step: older files simply gain it). Parameters are 25
+# float32 in a BLOB (100 bytes a candidate); at most MAX_EVALUATIONS_PER_JOB rows per job, the
+# first ones evaluated (the API reports how many were evaluated beside how many are kept).
+EVALUATIONS_SCHEMA = """
+CREATE TABLE IF NOT EXISTS evaluations (
+    job_id INTEGER NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+    seq INTEGER NOT NULL CHECK (seq >= 0),
+    iteration INTEGER NOT NULL CHECK (iteration >= 1),
+    cost REAL NOT NULL,
+    params BLOB NOT NULL,
+    PRIMARY KEY (job_id, seq)
+) WITHOUT ROWID
+"""
+MAX_EVALUATIONS_PER_JOB = 50_000  # 5 MB a job; the paper's 30 x 500 is 15 000
+
 
 class Database:
     """The service's store; every method is safe to call from any thread of the service."""
@@ -99,6 +117,7 @@ class Database:
             for statement in SCHEMA.split(";"):
                 if statement.strip():
                     self._conn.execute(statement)
+            self._conn.execute(EVALUATIONS_SCHEMA)
             self._conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
 
     def close(self) -> None:
@@ -206,6 +225,28 @@ class Database:
         rows = self._query(f"SELECT {', '.join(HISTORY_COLUMNS)} FROM iterations WHERE job_id = ? ORDER BY iteration",
                            (job_id,))
         return [dict(row) for row in rows]
+
+    def add_evaluations(self, job_id: int, iteration: int, params: np.ndarray, costs: np.ndarray,
+                        cap: int = MAX_EVALUATIONS_PER_JOB) -> int:
+        """Keep one iteration's candidates ((n, 25) parameters, (n,) costs) while the job has fewer
+        than `cap`; a resumed run's re-reported iteration replaces its rows. Returns how many were kept."""
+        with self.transaction() as conn:
+            conn.execute("DELETE FROM evaluations WHERE job_id = ? AND iteration >= ?", (job_id, iteration))
+            stored = conn.execute("SELECT COUNT(*) FROM evaluations WHERE job_id = ?", (job_id,)).fetchone()[0]
+            room = max(0, cap - stored)
+            rows = [(job_id, stored + k, iteration, float(c), np.asarray(x, dtype="<f4").tobytes())
+                    for k, (x, c) in enumerate(zip(params[:room], costs[:room]))]
+            conn.executemany("INSERT INTO evaluations (job_id, seq, iteration, cost, params) VALUES (?, ?, ?, ?, ?)", rows)
+        return len(rows)
+
+    def evaluations(self, job_id: int, limit: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(iterations (n,), costs (n,), parameters (n, 25) float32) in the order evaluated."""
+        rows = self._query("SELECT iteration, cost, params FROM evaluations WHERE job_id = ? ORDER BY seq LIMIT ?",
+                           (job_id, -1 if limit is None else limit))
+        if not rows:
+            return np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, 0), dtype="<f4")
+        params = np.frombuffer(b"".join(r["params"] for r in rows), dtype="<f4").reshape(len(rows), -1)
+        return np.array([r["iteration"] for r in rows]), np.array([r["cost"] for r in rows]), params
 
     def truncate_history(self, job_id: int, after_iteration: int) -> None:
         with self.transaction() as conn:

@@ -21,6 +21,8 @@ import time
 from collections import defaultdict
 from typing import Any
 
+import numpy as np
+
 from heli_core.decision import dict_from_vector
 
 from .core.config import Settings
@@ -136,6 +138,12 @@ class JobManager:
         if self.db.get_job(job_id) is None:
             raise JobNotFound(job_id)
         return self.db.history(job_id)
+
+    def evaluations(self, job_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(iterations, costs, parameters) of the candidates kept for the job (db.add_evaluations)."""
+        if self.db.get_job(job_id) is None:
+            raise JobNotFound(job_id)
+        return self.db.evaluations(job_id)
 
     def page(self, statuses: list[str], offset: int, limit: int) -> tuple[list[JobPublic], int]:
         rows, total = self.db.list_jobs(statuses, offset, limit)
@@ -256,6 +264,10 @@ class JobManager:
     def _on_iteration(self, job_id: int, row: Any, payload: dict, change: dict) -> None:
         item = {name: payload[name] for name in HISTORY_COLUMNS}
         self.db.add_iterations(job_id, [item])
+        evaluated = payload.get("evaluations")
+        if evaluated and evaluated["costs"]:
+            self.db.add_evaluations(job_id, item["iteration"], np.asarray(evaluated["params"], dtype=np.float32),
+                                    np.asarray(evaluated["costs"]), cap=self.settings.max_evaluations_per_job)
         self.db.update_job(job_id, iteration=item["iteration"], best_cost=item["best_cost"],
                            best_params=dict_from_vector(payload["best_x"]), nfev=item["nfev"],
                            elapsed=item["elapsed"])

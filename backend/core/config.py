@@ -9,6 +9,8 @@ from pathlib import Path
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from ..db import MAX_EVALUATIONS_PER_JOB
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 MAX_SQLITE_INT = 2**63 - 1
 
@@ -51,6 +53,10 @@ class Settings(BaseSettings):
     max_queued: int = Field(100, ge=1, le=100_000, description="jobs waiting for a worker beyond which POST gets 429")
     max_iterations: int = Field(2000, ge=1, le=1_000_000)
     max_population: int = Field(200, ge=2, le=100_000)
+    max_evaluations_per_job: int = Field(
+        MAX_EVALUATIONS_PER_JOB, ge=0, le=10_000_000,
+        description="evaluated candidates kept per job for GET /api/jobs/{id}/evaluations (the first ones); "
+                    "0 keeps none")
     max_job_steps: float = Field(
         2e10, gt=0,
         description="bound on the work of one job: iterations x population x integration steps "

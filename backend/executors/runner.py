@@ -16,6 +16,8 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from heli_core.optimize import Solver, create_solver
 from heli_core.options import ModelOptions
 from heli_core.problem import HelicopterProblem
@@ -26,14 +28,41 @@ Report = Callable[[str, dict[str, Any]], None]
 Control = Callable[[], str | None]
 
 
-def build_solver(request: dict[str, Any]) -> Solver:
-    """The job's solver on its objective; the cost fields a stored request may predate take their defaults."""
+class EvaluationLog:
+    """The objective, keeping what it evaluated since the last take(): every candidate of an
+    iteration goes to the service with the iteration (GET /api/jobs/{id}/evaluations)."""
+
+    def __init__(self, objective: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+        self.objective = objective
+        self.params: list[np.ndarray] = []
+        self.costs: list[np.ndarray] = []
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        costs = self.objective(X)
+        self.params.append(np.array(X, dtype=np.float32))
+        self.costs.append(np.asarray(costs, dtype=float))
+        return costs
+
+    def take(self) -> dict[str, list]:
+        out = {"params": np.concatenate(self.params).tolist() if self.params else [],
+               "costs": np.concatenate(self.costs).tolist() if self.costs else []}
+        self.params, self.costs = [], []
+        return out
+
+
+def build_solver(request: dict[str, Any], log: EvaluationLog | None = None) -> Solver:
+    """The job's solver on its objective (through `log` when given); the cost fields a stored
+    request may predate take their defaults."""
     problem = HelicopterProblem(scenario=request["scenario"], options=ModelOptions.from_dict(request["options"]),
                                 robust=request["robust"], bound_policy=request["bound_policy"],
                                 step_check=request.get("step_check", False),
                                 effort_weight=request.get("effort_weight", 0.0),
                                 robust_aggregate=request.get("robust_aggregate", "mean"))
-    return create_solver(request["algorithm"], problem, problem.bounds_for(request["algorithm"]),
+    objective = problem
+    if log is not None:
+        log.objective = problem
+        objective = log
+    return create_solver(request["algorithm"], objective, problem.bounds_for(request["algorithm"]),
                          seed=request["seed"], popsize=request["population"], maxiter=request["iterations"],
                          hyperparameters=request["hyperparameters"])
 
@@ -57,7 +86,8 @@ def _result(solver: Solver, status: str) -> dict[str, Any]:
 def run_job(spec: JobSpec, report: Report, control: Control = lambda: None) -> str:
     """Run `spec` to its end; return the kind of the last event reported."""
     try:
-        solver = build_solver(spec.request)
+        log = EvaluationLog()
+        solver = build_solver(spec.request, log)
     except Exception as exc:
         kind = "unresumable" if spec.checkpoint else "failed"
         report(kind, {"error": f"could not build the solver: {_reason(exc)}"})
@@ -83,7 +113,7 @@ def run_job(spec: JobSpec, report: Report, control: Control = lambda: None) -> s
             it = next(solver)
             report("iteration", {"iteration": it.iteration, "best_cost": it.best_cost, "mean_cost": it.mean_cost,
                                  "nfev": it.nfev, "elapsed": it.elapsed, "t": time.time(),
-                                 "best_x": it.best_x.tolist()})
+                                 "best_x": it.best_x.tolist(), "evaluations": log.take()})
             if not solver.finished and time.monotonic() - last_checkpoint >= spec.checkpoint_seconds:
                 report("checkpoint", _checkpoint(solver))
                 last_checkpoint = time.monotonic()

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
+import anyio
 from fastapi import APIRouter, Path, Query, Request
+from fastapi.responses import Response
+from pydantic import BaseModel, Field
+
+from heli_core.decision import PARAM_NAMES
+
+from ...analysis import IMPORTANCE_MIN_EVALUATIONS, evaluations_csv, history_csv, parameter_importance
+from ...db import HISTORY_COLUMNS
+from ...jobs import JobConflict
 
 from ...core.config import MAX_SQLITE_INT
 from ...schemas import IterationItem, JobCreate, JobList, JobPublic, Status
@@ -40,10 +49,65 @@ async def get_job(job_id: JobId, jobs: JobsDep) -> JobPublic:
     return jobs.get(job_id)
 
 
+Format = Annotated[Literal["json", "csv"], Query(description="json, or csv (a download, one row per item)")]
+CSV = {200: {"content": {"text/csv": {"schema": {"type": "string"}}}, "description": "JSON, or CSV with format=csv"}}
+
+
+def csv_download(text: str, name: str) -> Response:
+    return Response(text, media_type="text/csv; charset=utf-8",
+                    headers={"content-disposition": f'attachment; filename="{name}"'})
+
+
+class Evaluations(BaseModel):
+    job_id: int
+    parameters: list[str] = Field(description="the names of each row's params, in order")
+    nfev: int = Field(description="candidates the job evaluated")
+    stored: int = Field(description="candidates kept (the first HELITUNE_MAX_EVALUATIONS_PER_JOB)")
+    cap: int = Field(description="HELITUNE_MAX_EVALUATIONS_PER_JOB")
+    iteration: list[int] = Field(description="the iteration of each candidate")
+    cost: list[float]
+    params: list[list[float]] = Field(description="the 25 parameters of each candidate (float32 precision)")
+
+
+class Importance(BaseModel):
+    job_id: int
+    method: str
+    n: int = Field(description="candidates the model was fitted on")
+    r2: float = Field(description="R^2 of the random forest on them")
+    importances: list[dict[str, Any]] = Field(description="[{name, importance (share, sums to 1), std}]")
+
+
 @router.get("/jobs/{job_id}/history", response_model=list[IterationItem], summary="Every iteration so far",
-            responses=NOT_FOUND)
-async def job_history(job_id: JobId, jobs: JobsDep) -> list[dict[str, Any]]:
-    return jobs.history(job_id)
+            responses={**NOT_FOUND, **CSV})
+async def job_history(job_id: JobId, jobs: JobsDep, format: Format = "json") -> Any:
+    items = jobs.history(job_id)
+    return csv_download(history_csv(items, HISTORY_COLUMNS), f"job-{job_id}-history.csv") if format == "csv" else items
+
+
+@router.get("/jobs/{job_id}/evaluations", response_model=Evaluations, summary="Every evaluated candidate kept",
+            description="Parameters, cost and iteration of each candidate the job's objective evaluated, in the "
+                        "order evaluated, up to HELITUNE_MAX_EVALUATIONS_PER_JOB per job (the first ones).",
+            responses={**NOT_FOUND, **CSV})
+async def job_evaluations(job_id: JobId, jobs: JobsDep, settings: SettingsDep, format: Format = "json") -> Any:
+    iterations, costs, params = jobs.evaluations(job_id)
+    if format == "csv":
+        return csv_download(evaluations_csv(iterations, costs, params), f"job-{job_id}-evaluations.csv")
+    return {"job_id": job_id, "parameters": list(PARAM_NAMES), "nfev": jobs.get(job_id).nfev or 0,
+            "stored": len(costs), "cap": settings.max_evaluations_per_job, "iteration": iterations.tolist(),
+            "cost": costs.tolist(), "params": [[float(v) for v in row] for row in params]}
+
+
+@router.get("/jobs/{job_id}/importance", response_model=Importance, summary="Parameter importance",
+            description="Permutation importance of a random forest fitted to the kept candidates "
+                        "(backend/analysis.py, scikit-learn); 409 with fewer than "
+                        f"{IMPORTANCE_MIN_EVALUATIONS} candidates.",
+            responses={**NOT_FOUND, **CONFLICT})
+async def job_importance(job_id: JobId, jobs: JobsDep) -> dict[str, Any]:
+    _, costs, params = jobs.evaluations(job_id)
+    if len(costs) < IMPORTANCE_MIN_EVALUATIONS:
+        raise JobConflict(f"job {job_id} has {len(costs)} evaluated candidates kept; parameter importance needs "
+                          f"at least {IMPORTANCE_MIN_EVALUATIONS}")
+    return {"job_id": job_id, **await anyio.to_thread.run_sync(parameter_importance, params, costs)}
 
 
 @router.delete("/jobs/{job_id}", response_model=JobPublic, summary="Cancel a queued or running job",

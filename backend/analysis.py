@@ -1,0 +1,64 @@
+"""What a job's evaluated candidates say about its 25 parameters (the dashboard's analysis views).
+
+Parameter importance is scikit-learn's permutation importance of a random forest fitted to
+the candidates (parameters -> log cost): how much the forest's R^2 drops when one parameter's
+column is shuffled, the same surrogate-model idea as Optuna's fANOVA evaluator (a random forest
+over the trials), with scikit-learn's documented estimator (sklearn.inspection.permutation_importance).
+Fixed seeds: the same evaluations give the same figures.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from heli_core.decision import PARAM_NAMES
+
+IMPORTANCE_SAMPLE = 2000  # candidates the forest is fitted on (a seeded sample of more)
+IMPORTANCE_TREES = 64
+IMPORTANCE_REPEATS = 5
+IMPORTANCE_MIN_EVALUATIONS = 20  # fewer: no importance (too little to fit)
+IMPORTANCE_METHOD = ("permutation importance (sklearn.inspection.permutation_importance, R^2, "
+                     f"{IMPORTANCE_REPEATS} repeats) of a RandomForestRegressor ({IMPORTANCE_TREES} trees) "
+                     "fitted to log10(cost) over the job's evaluated candidates")
+
+
+def parameter_importance(params: np.ndarray, costs: np.ndarray, seed: int = 0) -> dict[str, Any]:
+    """{method, n, importances: [{name, importance, std}] (normalized to sum 1 where positive), r2}."""
+    from sklearn.ensemble import RandomForestRegressor
+    from sklearn.inspection import permutation_importance
+
+    n = len(costs)
+    if n < IMPORTANCE_MIN_EVALUATIONS:
+        raise ValueError(f"{n} evaluations; parameter importance needs at least {IMPORTANCE_MIN_EVALUATIONS}")
+    rng = np.random.default_rng(seed)
+    pick = rng.choice(n, IMPORTANCE_SAMPLE, replace=False) if n > IMPORTANCE_SAMPLE else np.arange(n)
+    X = np.asarray(params, dtype=float)[pick]
+    y = np.log10(np.maximum(np.asarray(costs, dtype=float)[pick], 1e-12))
+    forest = RandomForestRegressor(n_estimators=IMPORTANCE_TREES, min_samples_leaf=2, random_state=seed, n_jobs=1)
+    forest.fit(X, y)
+    result = permutation_importance(forest, X, y, n_repeats=IMPORTANCE_REPEATS, random_state=seed, n_jobs=1)
+    mean = np.maximum(result.importances_mean, 0.0)
+    total = mean.sum()
+    share = mean / total if total > 0 else mean
+    return {
+        "method": IMPORTANCE_METHOD, "n": int(len(pick)), "r2": float(forest.score(X, y)),
+        "importances": [{"name": name, "importance": float(s), "std": float(sd / total) if total > 0 else float(sd)}
+                        for name, s, sd in zip(PARAM_NAMES, share, result.importances_std)],
+    }
+
+
+def evaluations_csv(iterations: np.ndarray, costs: np.ndarray, params: np.ndarray) -> str:
+    """One row per candidate: iteration, cost, the 25 parameters (float32 as stored)."""
+    lines = [",".join(["iteration", "cost", *PARAM_NAMES])]
+    for it, cost, x in zip(iterations, costs, params):
+        lines.append(",".join([str(int(it)), repr(float(cost)), *(f"{float(v):.9g}" for v in x)]))
+    return "\n".join(lines) + "\n"
+
+
+def history_csv(items: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
+    """The convergence history, one row per iteration."""
+    lines = [",".join(columns)] + [",".join(repr(item[c]) if isinstance(item[c], float) else str(item[c])
+                                            for c in columns) for item in items]
+    return "\n".join(lines) + "\n"
