@@ -6,6 +6,7 @@ import { OptimizeTab } from "./js/optimize.js";
 import { TuneTab } from "./js/tune.js";
 import { CompareTab } from "./js/compare.js";
 import { ViewerTab } from "./js/viewer.js";
+import { AnalysisView } from "./js/analysis.js";
 import { ensureLogin } from "./js/auth.js";
 import { route, navigate, dispatch, startRouter } from "./js/router.js";
 import { initTheme } from "./js/theme.js";
@@ -18,6 +19,7 @@ const optimize = new OptimizeTab();
 const tune = new TuneTab();
 const compare = new CompareTab();
 const viewer = new ViewerTab(() => tune.snapshot());
+const analysis = new AnalysisView();
 const modules = { optimize, tune, compare, viewer };
 let ready = false;
 let current = null;
@@ -120,6 +122,8 @@ async function start() {
   tune.init();
   compare.init();
   viewer.init();
+  analysis.init();
+  bus.on("job-hidden", () => analysis.hide());
   bus.on("connection", setConnection);
   try {
     await refreshJobs();

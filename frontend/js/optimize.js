@@ -397,7 +397,7 @@ export class OptimizeTab {
   async showJob(id) {
     this.currentJob = id;
     for (const [rid, row] of this.rows) row.tr.classList.toggle("current", rid === id);
-    if (id === null) return;
+    if (id === null) { bus.emit("job-hidden"); return; }
     if (!jobs.has(id)) {
       try {
         const job = await api.get(`api/jobs/${id}`);

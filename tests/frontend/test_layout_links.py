@@ -384,3 +384,39 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
     finally:
         for context in contexts:
             context.close()
+
+
+def test_a_jobs_analysis_views_and_exports(page, api, finished):
+    job = finished[0]
+    data = api.get(f"api/jobs/{job['id']}/evaluations").json()
+    open_dashboard(page, f"/jobs/{job['id']}")
+    page.wait_for_selector("#analysis-card:not([hidden])")
+    page.wait_for_function("() => document.querySelector('#analysis-parcoords').dataset.lines")
+    figure = page.evaluate("""() => { const gd = document.querySelector('#analysis-parcoords');
+        return {labels: gd.data[0].dimensions.map(d => d.label), n: gd.data[0].dimensions[0].values.length,
+                color: gd.data[0].line.color.length}; }""")
+    assert figure["labels"] == [*data["parameters"], "log10 cost"]
+    assert figure["n"] == figure["color"] == data["stored"] > 0
+    # slice: cost against the chosen parameter
+    page.select_option("#analysis-slice-param", "K_theta")
+    page.wait_for_function("() => document.querySelector('#analysis-slice').layout.xaxis.title.text === 'K_theta'")
+    xs = page.evaluate("document.querySelector('#analysis-slice').data[0].x")
+    k = data["parameters"].index("K_theta")
+    assert xs == pytest.approx([p[k] for p in data["params"]])
+    # importance from the service, one bar per parameter, the largest on top
+    page.wait_for_function("() => Number(document.querySelector('#analysis-importance').dataset.bars) === 25")
+    bars = page.evaluate("document.querySelector('#analysis-importance').data[0].x")
+    assert bars == sorted(bars) and sum(bars) == pytest.approx(1.0)
+    assert "permutation" in page.inner_text("#analysis-importance-note")
+    check_cards(page, "the analysis card")
+    # exports: CSV and JSON of the history and the evaluations, through the page's own links
+    links = page.locator("#analysis-exports a")
+    assert links.count() == 4
+    csv_href = page.get_attribute("#analysis-exports a:has-text('evaluations CSV')", "href")
+    text = page.evaluate("async (href) => (await fetch(href)).text()", csv_href)
+    assert text.splitlines()[0].split(",")[:3] == ["iteration", "cost", data["parameters"][0]]
+    assert len(text.strip().splitlines()) == data["stored"] + 1
+    screenshot(page, "analysis")
+    # leaving the job hides the card
+    page.click("#analysis-close")
+    page.wait_for_selector("#analysis-card", state="hidden")

@@ -1,0 +1,118 @@
+// A job's analysis views, as Optuna Dashboard offers for a study: every evaluated candidate
+// (GET /api/jobs/{id}/evaluations) as a parallel-coordinates plot of the 25 parameters coloured
+// by cost, a slice plot (cost against one parameter), the parameter importance the service
+// computes (GET /api/jobs/{id}/importance), and CSV/JSON exports. Shown for #/jobs/N.
+import { api } from "./api.js";
+import { bus } from "./store.js";
+import { h, $, fmt } from "./util.js";
+import { themed, axisColors, observeChart, PLOT_CONFIG } from "./plots.js";
+
+const PARCOORDS_MAX = 3000; // candidates drawn in the parallel coordinates (the best ones)
+
+export class AnalysisView {
+  constructor() {
+    this.card = $("#analysis-card");
+    this.jobId = null;
+    this.data = null;
+  }
+
+  init() {
+    bus.on("job-shown", (id) => this.show(id));
+    bus.on("theme", () => { if (this.data) this.draw(); });
+    $("#analysis-slice-param").addEventListener("change", () => this.drawSlice());
+    $("#analysis-close").addEventListener("click", () => { location.hash = "#/optimize"; });
+    for (const id of ["#analysis-parcoords", "#analysis-slice", "#analysis-importance"]) observeChart($(id));
+  }
+
+  hide() {
+    this.card.hidden = true;
+    this.jobId = null;
+  }
+
+  async show(id) {
+    this.jobId = id;
+    this.card.hidden = false;
+    $("#analysis-title").textContent = `Job #${id}: every evaluated candidate`;
+    const base = `api/jobs/${id}`;
+    $("#analysis-exports").replaceChildren(
+      h("a", { href: `${base}/history?format=csv`, download: `job-${id}-history.csv` }, "history CSV"),
+      h("a", { href: `${base}/history`, download: `job-${id}-history.json` }, "history JSON"),
+      h("a", { href: `${base}/evaluations?format=csv`, download: `job-${id}-evaluations.csv` }, "evaluations CSV"),
+      h("a", { href: `${base}/evaluations`, download: `job-${id}-evaluations.json` }, "evaluations JSON"));
+    const status = $("#analysis-status");
+    status.textContent = "Loading the evaluations…";
+    try {
+      const data = await api.get(`${base}/evaluations`);
+      if (this.jobId !== id) return;
+      this.data = data;
+      status.textContent = data.stored
+        ? `${data.stored} candidates kept of ${data.nfev} evaluated${data.stored < data.nfev ? ` (the first ${data.cap}, the cap)` : ""}.`
+        : "No evaluated candidates kept for this job yet.";
+      const select = $("#analysis-slice-param");
+      if (!select.options.length) select.replaceChildren(...data.parameters.map((p) => h("option", { value: p }, p)));
+      this.draw();
+      this.loadImportance(id);
+    } catch (err) {
+      status.textContent = `Could not load the evaluations: ${err.message}`;
+    }
+  }
+
+  draw() {
+    this.drawParcoords();
+    this.drawSlice();
+  }
+
+  drawParcoords() {
+    const { params, cost, parameters } = this.data;
+    const order = cost.map((c, i) => [c, i]).sort((a, b) => a[0] - b[0]).slice(0, PARCOORDS_MAX).map((p) => p[1]);
+    const logCost = order.map((i) => Math.log10(Math.max(cost[i], 1e-12)));
+    const dims = parameters.map((name, k) => ({ label: name, values: order.map((i) => params[i][k]) }));
+    dims.push({ label: "log10 cost", values: logCost });
+    const layout = { ...themed(), margin: { l: 40, r: 40, t: 40, b: 20 } };
+    window.Plotly.react($("#analysis-parcoords"), [{
+      type: "parcoords", dimensions: dims,
+      line: { color: logCost, colorscale: "Viridis", reversescale: true, showscale: true, colorbar: { title: { text: "log10 RMSE" } } },
+    }], layout, PLOT_CONFIG);
+    $("#analysis-parcoords").dataset.dimensions = dims.length;
+    $("#analysis-parcoords").dataset.lines = order.length;
+  }
+
+  drawSlice() {
+    if (!this.data) return;
+    const name = $("#analysis-slice-param").value;
+    const k = this.data.parameters.indexOf(name);
+    const axes = axisColors();
+    window.Plotly.react($("#analysis-slice"), [{
+      type: "scattergl", mode: "markers", x: this.data.params.map((p) => p[k]), y: this.data.cost,
+      marker: { size: 4, color: this.data.iteration, colorscale: "Blues", showscale: true, colorbar: { title: { text: "iteration" } } },
+      hovertemplate: `${name} %{x:.4g}<br>RMSE %{y:.4g} rad<extra></extra>`,
+    }], {
+      ...themed(), margin: { l: 64, r: 16, t: 10, b: 44 }, uirevision: name,
+      xaxis: { title: { text: name }, ...axes }, yaxis: { title: { text: "cost (RMSE) [rad]" }, type: "log", ...axes },
+    }, PLOT_CONFIG);
+    $("#analysis-slice").dataset.points = this.data.cost.length;
+  }
+
+  async loadImportance(id) {
+    const note = $("#analysis-importance-note");
+    note.textContent = "Computing the importance…";
+    try {
+      const result = await api.get(`api/jobs/${id}/importance`);
+      if (this.jobId !== id) return;
+      const sorted = [...result.importances].sort((a, b) => a.importance - b.importance);
+      window.Plotly.react($("#analysis-importance"), [{
+        type: "bar", orientation: "h", x: sorted.map((i) => i.importance), y: sorted.map((i) => i.name),
+        error_x: { type: "data", array: sorted.map((i) => i.std), visible: true },
+        hovertemplate: "%{y}: %{x:.3f}<extra></extra>",
+      }], {
+        ...themed(), margin: { l: 120, r: 16, t: 10, b: 44 },
+        xaxis: { title: { text: "importance (share)" }, rangemode: "tozero", ...axisColors() }, yaxis: { automargin: true, ...axisColors() },
+      }, PLOT_CONFIG);
+      $("#analysis-importance").dataset.bars = sorted.length;
+      note.textContent = `${result.method}; fitted on ${result.n} candidates, R² ${fmt(result.r2, 3)}.`;
+    } catch (err) {
+      note.textContent = `No importance: ${err.message}`;
+      window.Plotly.purge($("#analysis-importance"));
+    }
+  }
+}
