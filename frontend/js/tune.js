@@ -87,6 +87,7 @@ export class TuneTab {
     this.rotorPlot = $("#tune-rotors");
     this.simulateSoon = debounce(() => this.simulate(), DEBOUNCE_MS);
     this.settlePending = false;
+    this.fastMoves = true;
     this.settleSoon = debounce(() => this.settle(), SETTLE_MS);
   }
 
@@ -454,7 +455,8 @@ export class TuneTab {
     if (this.inFlight) { this.dirty = true; return; }
     this.inFlight = true;
     this.dirty = false;
-    const moving = !settling && Boolean(this.moving) && Boolean(this.plot.data);
+    // fastMoves = false: every change a full run (bench/bench_tune_loop.py's baseline)
+    const moving = this.fastMoves && !settling && Boolean(this.moving) && Boolean(this.plot.data);
     this.moving = null;
     const changeAt = this.latestChangeAt ?? performance.now();
     this.pendingChangeAt = null;
