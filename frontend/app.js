@@ -8,11 +8,12 @@ import { CompareTab } from "./js/compare.js";
 import { ViewerTab } from "./js/viewer.js";
 import { AnalysisView } from "./js/analysis.js";
 import { ensureLogin } from "./js/auth.js";
-import { route, navigate, dispatch, startRouter } from "./js/router.js";
+import { route, navigate, dispatch, startRouter, tabModules, registerTab, tabHash } from "./js/router.js";
 import { initTheme } from "./js/theme.js";
 import { $, $$, h, icon } from "./js/util.js";
 
-// The plain route of each built-in tab (what a click on the tab goes to).
+// The plain route of each built-in tab (what a click on the tab goes to); other tabs call
+// registerTab (js/router.js) themselves.
 const TAB_HASH = { optimize: "#/optimize", tune: "#/tune", compare: "#/compare", viewer: "#/3d" };
 
 const optimize = new OptimizeTab();
@@ -20,20 +21,14 @@ const tune = new TuneTab();
 const compare = new CompareTab();
 const viewer = new ViewerTab(() => tune.snapshot());
 const analysis = new AnalysisView();
-const modules = { optimize, tune, compare, viewer };
+const modules = tabModules;
+for (const [name, module] of Object.entries({ optimize, tune, compare, viewer })) registerTab(name, module, TAB_HASH[name].slice(1));
 let ready = false;
 let current = null;
 
 /** Tab names in page order (a tab added to index.html joins by itself). */
 function tabNames() {
   return $$("#tablist [role=tab]").map((b) => b.dataset.tab);
-}
-
-/** Register a tab module (onShow() when shown) and its plain route. */
-export function registerTab(name, module, hash = `#/${name}`) {
-  modules[name] = module;
-  TAB_HASH[name] = hash;
-  route(hash.slice(1), name);
 }
 
 function showTab(name) {
@@ -56,7 +51,7 @@ function showTab(name) {
 function goToTab(name, { focus = false } = {}) {
   // the new history entry first (a tab's onShow may rewrite it), then the tab at once;
   // the hashchange that follows runs the route's handler
-  navigate(TAB_HASH[name] || `#/${name}`);
+  navigate(tabHash(name));
   showTab(name);
   if (focus) $(`#tab-${name}`).focus();
 }
@@ -78,7 +73,6 @@ function setupTabs() {
     else if (e.key === "End") next = tabs[tabs.length - 1];
     if (next) { e.preventDefault(); goToTab(next, { focus: true }); }
   });
-  for (const [name, hash] of Object.entries(TAB_HASH)) route(hash.slice(1), name);
   // the links of before the router ("#3d", "#optimize") still work
   route("/viewer", "viewer");
   bus.on("show-tab", (name) => { if (name !== current) goToTab(name); });

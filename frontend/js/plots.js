@@ -77,6 +77,11 @@ export const SOURCE_STYLES = {
   ref: { color: "#444", dash: "dot", width: 1.5, label: "Reference" },
 };
 
+/** The reference line: dark grey on the light theme, light grey on the dark one. */
+function refColor() {
+  return document.documentElement.dataset.theme === "dark" ? "#b8c0cc" : SOURCE_STYLES.ref.color;
+}
+
 function axisName(row, col) {
   const n = row * 3 + col + 1;
   return n === 1 ? "" : String(n);
@@ -107,7 +112,7 @@ export function tuneFigure(sources) {
         type: "scatter", mode: "lines", x: main.time, y: main.series[`${ax.key}_d`] || [],
         xaxis: `x${n}`, yaxis: `y${n}`, name: SOURCE_STYLES.ref.label, legendgroup: "ref",
         showlegend: col === 0,
-        line: { color: SOURCE_STYLES.ref.color, dash: SOURCE_STYLES.ref.dash, width: SOURCE_STYLES.ref.width },
+        line: { color: refColor(), dash: SOURCE_STYLES.ref.dash, width: SOURCE_STYLES.ref.width },
         hovertemplate: `${ax.key}_d %{y:.4g} at t=%{x:.2f} s<extra>reference</extra>`,
       });
     });

@@ -5,6 +5,22 @@
 
 const routes = []; // {parts: ["jobs", ":id"], tab, handler}
 let onTab = () => {};
+export const tabModules = {}; // tab name -> module ({init?, onShow?}); app.js shows them
+const tabPlainRoutes = {}; // tab name -> its plain route ("/3d")
+
+/** A tab's module (its onShow() runs when the tab is shown) and its plain route "#/name":
+ * a new tab (a [role=tab] button #tab-NAME and a panel #panel-NAME in index.html) calls this
+ * from its module, then route() for its deep links, e.g. route("/campaigns/:id", "campaign", fn). */
+export function registerTab(name, module, pattern = `/${name}`) {
+  tabModules[name] = module;
+  tabPlainRoutes[name] = pattern;
+  route(pattern, name);
+}
+
+/** The hash a click on the tab goes to. */
+export function tabHash(name) {
+  return `#/${(tabPlainRoutes[name] || name).replace(/^\//, "")}`;
+}
 
 /** Split "#/a/b?x=1" into path segments and the query. Old "#tune" links parse as "/tune". */
 export function parseHash(hash) {

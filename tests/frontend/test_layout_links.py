@@ -420,3 +420,32 @@ def test_a_jobs_analysis_views_and_exports(page, api, finished):
     # leaving the job hides the card
     page.click("#analysis-close")
     page.wait_for_selector("#analysis-card", state="hidden")
+
+
+def test_a_new_tab_registers_its_own_routes(page):
+    """What the campaign tab (issue 14) does: a tab button and a panel, registerTab and route."""
+    open_dashboard(page)
+    page.evaluate("""async () => {
+        const { registerTab, route } = await import('./js/router.js');
+        const button = document.createElement('button');
+        Object.assign(button, { id: 'tab-demo', textContent: 'Demo' });
+        button.setAttribute('role', 'tab'); button.dataset.tab = 'demo';
+        document.querySelector('#tablist').append(button);
+        const panel = document.createElement('section');
+        Object.assign(panel, { id: 'panel-demo', hidden: true, textContent: 'demo panel' });
+        panel.setAttribute('role', 'tabpanel');
+        document.querySelector('main').append(panel);
+        window.__demo = { shown: 0, opened: [] };
+        registerTab('demo', { onShow() { window.__demo.shown += 1; } }, '/demos');
+        route('/demos/:id', 'demo', ({ id }) => window.__demo.opened.push(id));
+    }""")
+    page.click("#tab-demo")
+    page.wait_for_selector("#panel-demo:not([hidden])")
+    assert page.url.endswith("#/demos") and page.evaluate("window.__demo.shown") == 1
+    page.goto(page.base + "#/demos/7")
+    page.wait_for_function("() => window.__demo.opened.includes('7')")
+    page.goto(page.base + "#/compare")
+    page.wait_for_selector("#panel-compare:not([hidden])")
+    page.go_back()
+    page.wait_for_selector("#panel-demo:not([hidden])")
+    page.wait_for_function("() => window.__demo.opened.length === 2")
