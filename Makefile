@@ -16,7 +16,7 @@ AXE := tests/frontend/axe/node_modules/axe-core/axe.min.js
 MUTANTS_SECONDS ?= 3600
 MUTANTS_CHILDREN ?= 2
 
-.PHONY: install setup run test bench mutants kernel-mutants clean
+.PHONY: install setup test-setup run test bench mutants kernel-mutants clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -35,12 +35,15 @@ $(AXE): tests/frontend/axe/package.json tests/frontend/axe/package-lock.json
 
 install: $(STAMP)
 
-setup: $(WARM) $(AXE)
+setup: $(WARM)
+
+# the test tools beyond pip's: axe-core for the accessibility test (npm, not needed to run)
+test-setup: setup $(AXE)
 
 run: setup
 	$(VENV)/bin/helitune serve
 
-test: setup
+test: test-setup
 	$(PY) -m pytest -q
 
 bench: setup
