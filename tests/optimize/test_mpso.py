@@ -220,3 +220,29 @@ def test_re_seeded_particles_get_fresh_velocities_within_their_new_box_survivors
     assert np.all(np.abs(ratio) <= 1.0)
     assert ratio.min() < -0.8 and ratio.max() > 0.8  # both directions, up to the clamp
     assert 0.3 < np.mean(np.abs(ratio)) < 0.7  # spread over the range (uniform: 0.5)
+
+
+def test_a_position_exactly_on_a_threshold_does_not_saturate_its_bound():
+    # saturation 0.75 on [0, 8] puts the thresholds at 6.0 and 2.0 exactly; "x > low + s W" and
+    # "x < high - s W" are strict, so at either one both bounds shrink by a unit (0.25 * 10)
+    new_low, new_high = _update([[6.0, 0.0], [2.0, 0.0]], [[0.0, -1.0]] * 2, [[8.0, 1.0]] * 2,
+                                saturation=0.75)
+    np.testing.assert_array_equal(new_low, [[2.5, -0.5], [2.5, -0.5]])
+    np.testing.assert_array_equal(new_high, [[5.5, 0.5], [5.5, 0.5]])
+
+
+def test_worst_particles_edges():
+    costs = np.array([2.0, 7.0, 1.0])
+    np.testing.assert_array_equal(worst_particles(costs, 0.34), [1])  # one particle is still one
+    np.testing.assert_array_equal(worst_particles(costs, 1.0), [1, 0])  # never the whole swarm
+    assert costs[worst_particles(costs, 0.0)].size == 0  # no particle is still an index array
+
+
+def test_an_elimination_of_one_particle_replaces_it():
+    recorder = Recorder(lambda X: np.sum(X**2, axis=1))
+    solver = create_solver("mpso", recorder, INITIAL, seed=0, popsize=2, maxiter=1,
+                           hyperparameters={"elimination_period": 1, "elimination_fraction": 0.5})
+    next(solver)
+    assert [len(X) for X in recorder.calls] == [2, 2, 1]
+    worst = int(np.argmax(recorder.costs[1]))
+    np.testing.assert_array_equal(solver.x[worst], recorder.calls[2][0])

@@ -17,6 +17,7 @@ from heli_core.optimize import (
     get_algorithm,
     minimize,
 )
+from heli_core.optimize.base import validate_hyperparameters
 
 ALL_HYPERPARAMETERS = [(name, hp) for name, info in sorted(REGISTRY.items()) for hp in info.hyperparameters]
 
@@ -180,3 +181,55 @@ def test_constructor_neither_draws_nor_evaluates():
 def test_result_before_any_iteration_is_an_error():
     with pytest.raises(RuntimeError, match="no iteration"):
         create_solver("pso", sphere, box(2), seed=0, popsize=10, maxiter=5).result()
+
+
+# --- messages name the field, the algorithm and the limit (what `make mutants` found unchecked)
+
+
+@pytest.mark.parametrize(
+    "hyperparameters, message",
+    [
+        ({"w0": True}, "hyperparameter 'w0' of pso must be a number, got True"),
+        ({"w0": "1"}, "hyperparameter 'w0' of pso must be a float, not str, got '1'"),
+        ({"w0": float("inf")}, "hyperparameter 'w0' of pso must be finite, got inf"),
+    ],
+)
+def test_a_bad_float_hyperparameter_is_named_with_what_it_must_be(hyperparameters, message):
+    with pytest.raises(HyperparameterError) as error:
+        create_solver("pso", sphere, box(2), seed=0, popsize=4, maxiter=1, hyperparameters=hyperparameters)
+    assert str(error.value) == message
+
+
+def test_a_fractional_int_hyperparameter_is_named_with_what_it_must_be():
+    with pytest.raises(HyperparameterError) as error:
+        create_solver("ga", sphere, box(2), seed=0, popsize=4, maxiter=1, hyperparameters={"elite_count": 1.5})
+    assert str(error.value) == "hyperparameter 'elite_count' of ga must be an integer, got 1.5"
+
+
+def test_an_unknown_hyperparameter_lists_the_valid_ones():
+    with pytest.raises(HyperparameterError) as error:
+        create_solver("pso", sphere, box(2), seed=0, popsize=4, maxiter=1, hyperparameters={"w": 1})
+    assert str(error.value).endswith("valid: w0, w_decay, c1, c2, vmax_fraction")
+    bare = AlgorithmInfo(name="bare", label="bare", reference="-", year=2000, hyperparameters=(),
+                         uses_paper_bounds=False)
+    with pytest.raises(HyperparameterError, match=r"unknown hyperparameter 'w' for bare; valid: \(none\)$"):
+        validate_hyperparameters(bare, {"w": 1})
+
+
+def test_a_cross_field_limit_names_the_algorithm_and_the_value():
+    with pytest.raises(HyperparameterError) as error:
+        create_solver("ga", sphere, box(2), seed=0, popsize=4, maxiter=1, hyperparameters={"elite_count": 4})
+    assert str(error.value) == "hyperparameter 'elite_count' of ga must be below popsize (4), got 4"
+
+
+def test_count_seed_and_bounds_messages_give_the_limit_and_what_was_got():
+    with pytest.raises(TypeError, match=r"^popsize must be an integer, got float 10.5$"):
+        create_solver("pso", sphere, box(2), seed=0, popsize=10.5, maxiter=5)
+    with pytest.raises(ValueError, match=r"^maxiter of pso must be at least 1, got 0$"):
+        create_solver("pso", sphere, box(2), seed=0, popsize=10, maxiter=0)
+    with pytest.raises(ValueError, match=r"^seed must be a non-negative integer, got -1$"):
+        create_solver("pso", sphere, box(2), seed=-1, popsize=10, maxiter=5)
+    with pytest.raises(TypeError, match=r"^seed must be an int or a numpy.random.Generator, got str$"):
+        create_solver("pso", sphere, box(2), seed="1", popsize=10, maxiter=5)
+    with pytest.raises(ValueError, match=r"^bounds row 1 must have low < high, got \[3, 2\]$"):
+        create_solver("pso", sphere, [[0.0, 1.0], [3.0, 2.0]], seed=0, popsize=10, maxiter=5)

@@ -6,13 +6,14 @@ from __future__ import annotations
 
 import json
 import pickle
+import time
 from dataclasses import fields
 
 import numpy as np
 import pytest
 
 from heli_core.optimize import REGISTRY, HyperparameterError, create_solver, get_algorithm
-from heli_core.optimize.base import AlgorithmInfo, HyperParameter, IterationReport, OptimizeResult
+from heli_core.optimize.base import AlgorithmInfo, HyperParameter, IterationReport, OptimizeResult, sort_stable
 
 
 def _sphere(X):
@@ -54,3 +55,111 @@ def test_a_hyperparameter_error_keeps_its_name_and_message_through_pickle():
     assert type(copy) is HyperparameterError
     assert (copy.name, str(copy)) == (info.value.name, str(info.value)) == ("w0", str(info.value))
     assert "'w0' of pso must be between" in str(copy)
+
+
+# --- checkpoints: every field survives, mismatches are named (what `make mutants` found unchecked)
+
+BOX3 = np.tile([-1.0, 1.0], (3, 1))
+
+
+def _solver(name="de", *, seed=1, popsize=8, maxiter=5, bounds=BOX3, **hyperparameters):
+    return create_solver(name, _sphere, bounds, seed=seed, popsize=popsize, maxiter=maxiter,
+                         hyperparameters=hyperparameters)
+
+
+def test_a_stopped_run_stays_stopped_with_its_reason_after_a_resume():
+    stopped = _solver()
+    next(stopped)
+    stopped.request_stop("cancelled by the user")
+    resumed = _solver(seed=2)
+    resumed.load_state_dict(stopped.state_dict())
+    assert resumed.finished and resumed.result().message == "cancelled by the user"
+
+
+def test_an_unfinished_run_says_how_far_it_got():
+    solver = _solver()
+    next(solver), next(solver)
+    assert solver.result().message == "not finished: 2 of 5 iterations run"
+
+
+def test_a_state_drawn_from_another_bit_generator_resumes_identically():
+    def run(seed):
+        return create_solver("ga", _sphere, BOX3, seed=seed, popsize=8, maxiter=6)
+
+    uninterrupted = run(np.random.Generator(np.random.MT19937(4)))
+    list(uninterrupted)
+    first = run(np.random.Generator(np.random.MT19937(4)))
+    next(first), next(first)
+    resumed = run(7)  # a PCG64 Generator
+    resumed.load_state_dict(first.state_dict())
+    assert type(resumed.rng.bit_generator) is np.random.MT19937
+    list(resumed)
+    assert [r.to_dict()["best_x"] for r in resumed.history] == [r.to_dict()["best_x"] for r in uninterrupted.history]
+
+
+def test_a_resumed_run_keeps_drawing_from_the_generator_it_was_given():
+    saved = _solver()
+    next(saved)
+    given = np.random.default_rng(99)
+    resumed = create_solver("de", _sphere, BOX3, seed=given, popsize=8, maxiter=5)
+    resumed.load_state_dict(saved.state_dict())
+    assert resumed.rng is given and given.bit_generator.state == saved.rng.bit_generator.state
+
+
+@pytest.mark.parametrize(
+    "other, difference",
+    [
+        (dict(name="ga"), "algorithm 'de' != 'ga'"),
+        (dict(bounds=np.tile([-1.0, 1.0], (2, 1))), "dim 3 != 2"),
+        (dict(popsize=9), "popsize 8 != 9"),
+        (dict(maxiter=6), "maxiter 5 != 6"),
+        (dict(bounds=np.tile([-2.0, 1.0], (3, 1))), "bounds [[-1.0, 1.0], [-1.0, 1.0], [-1.0, 1.0]] != [[-2.0"),
+        (dict(F=0.7), "hyperparameters {'F': 0.5, 'CR': 0.9} != {'F': 0.7, 'CR': 0.9}"),
+    ],
+)
+def test_a_state_from_another_configuration_names_the_field_and_both_values(other, difference):
+    state = _solver().state_dict()
+    with pytest.raises(ValueError) as error:
+        _solver(**other).load_state_dict(state)
+    assert str(error.value).startswith("state was saved by a solver with a different configuration: ")
+    assert difference in str(error.value)
+
+
+def test_every_differing_field_is_listed():
+    with pytest.raises(ValueError) as error:
+        _solver(popsize=9, maxiter=6).load_state_dict(_solver().state_dict())
+    assert str(error.value) == ("state was saved by a solver with a different configuration: "
+                                "popsize 8 != 9, maxiter 5 != 6")
+
+
+def test_a_state_of_another_format_is_refused_by_its_format():
+    state = {**_solver().state_dict(), "format": 99}
+    with pytest.raises(ValueError, match=r"^unsupported state format 99$"):
+        _solver().load_state_dict(state)
+
+
+def test_elapsed_starts_at_zero_and_counts_only_time_inside_next():
+    solver = _solver()
+    assert solver.state_dict()["elapsed"] == 0.0
+    started = time.perf_counter()
+    report = next(solver)
+    assert 0.0 < report.elapsed <= time.perf_counter() - started
+
+
+def test_before_any_iteration_the_best_point_is_nan_floats():
+    best_x = _solver().state_dict()["best_x"]
+    assert best_x.dtype == float and np.isnan(best_x).all()
+
+
+def test_a_report_read_from_json_with_integral_numbers_has_a_float_point():
+    """JavaScript writes 1.0 as 1: the point still comes back as floats."""
+    report = IterationReport.from_dict(json.loads(
+        '{"iteration": 1, "best_cost": 2, "mean_cost": 3, "nfev": 4, "elapsed": 0, "best_x": [1, -2]}'))
+    assert report.best_x.dtype == float and report.best_x.tolist() == [1.0, -2.0]
+
+
+def test_sort_stable_keeps_ties_in_index_order():
+    costs = np.repeat(np.arange(5.0), 40)
+    np.random.default_rng(0).shuffle(costs)
+    expected = sorted(range(costs.size), key=lambda i: (costs[i], i))
+    assert sort_stable(costs).tolist() == expected
