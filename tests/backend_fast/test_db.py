@@ -11,7 +11,7 @@ import threading
 
 import pytest
 
-from backend.db import ACTIVE_STATUSES, SCHEMA_VERSION, STATUSES, TERMINAL_STATUSES, Database
+from backend.db import ACTIVE_STATUSES, SCHEMA_VERSION, STATUSES, TERMINAL_STATUSES, Database, backup_file
 
 
 @pytest.fixture
@@ -227,3 +227,79 @@ def test_a_page_holds_fifty_jobs_unless_asked_otherwise(db):
         db.create_job(_request(), float(i))
     rows, total = db.list_jobs()
     assert total == 51 and len(rows) == 50 and rows[0]["id"] == 51
+
+
+def test_attempts_are_stored_as_json_and_read_back(db):
+    job_id = db.create_job(_request(), 1.0)["id"]
+    assert json.loads(db.get_job(job_id)["attempts"]) == []  # the column's default
+    attempts = [{"started_at": 5.0, "ended": "worker died", "pid": 41}]
+    db.update_job(job_id, attempts=attempts)
+    assert json.loads(db.get_job(job_id)["attempts"]) == attempts
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        db.update_job(job_id, attempts=[{"started_at": math.inf}])
+    assert json.loads(db.get_job(job_id)["attempts"]) == attempts
+
+
+def test_count_active_counts_one_clients_queued_and_running_jobs(db):
+    for status, client in [("queued", "a"), ("running", "a"), ("completed", "a"), ("failed", "a"),
+                           ("queued", "b"), ("running", None)]:
+        job_id = db.create_job(_request(), 1.0, client=client)["id"]
+        db.update_job(job_id, status=status)
+    assert (db.count_active("a"), db.count_active("b"), db.count_active("c")) == (2, 1, 0)
+    assert db.get_job(1)["client"] == "a"
+
+
+def test_prune_deletes_only_finished_jobs_that_ended_before_the_time_with_their_rows(db):
+    kept, pruned = [], []
+    for status in STATUSES:
+        for finished_at in (10.0, 20.0, None):
+            job_id = db.create_job(_request(), 1.0)["id"]
+            db.update_job(job_id, status=status, finished_at=finished_at)
+            db.add_iterations(job_id, [_item(1)])
+            db.save_checkpoint(job_id, 1, b"s", 1.0)
+            old = status in TERMINAL_STATUSES and finished_at is not None and finished_at < 20.0
+            (pruned if old else kept).append(job_id)
+    assert db.prune(before=20.0) == len(pruned) == len(TERMINAL_STATUSES)
+    left = {row["id"] for row in db.list_jobs(limit=100)[0]}
+    assert left == set(kept)
+    assert all(db.history(j) == [] and db.load_checkpoint(j) is None for j in pruned)
+    assert all(db.history(j) and db.load_checkpoint(j) for j in kept)
+    assert db.prune(before=20.0) == 0
+
+
+def test_a_version_1_file_is_migrated_in_place_keeping_its_jobs(tmp_path):
+    path = tmp_path / "v1.sqlite3"
+    with sqlite3.connect(path) as conn:  # the schema before attempts and client existed
+        conn.executescript(
+            "CREATE TABLE jobs (id INTEGER PRIMARY KEY AUTOINCREMENT, label TEXT, status TEXT NOT NULL, "
+            "request TEXT NOT NULL, iterations INTEGER NOT NULL, iteration INTEGER NOT NULL DEFAULT 0, "
+            "best_cost REAL, best_params TEXT, nfev INTEGER NOT NULL DEFAULT 0, elapsed REAL, "
+            "created_at REAL NOT NULL, started_at REAL, finished_at REAL, error TEXT, message TEXT, "
+            "worker_pid INTEGER, cancel_requested INTEGER NOT NULL DEFAULT 0, resumed_from INTEGER);"
+            "INSERT INTO jobs (label, status, request, iterations, created_at) "
+            "VALUES ('old', 'completed', '{\"iterations\": 3}', 3, 1.0);"
+            "PRAGMA user_version=1;")
+    db = Database(path)
+    row = db.get_job(1)
+    assert (row["label"], row["status"], json.loads(row["attempts"]), row["client"]) == ("old", "completed", [], None)
+    assert db._conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    db.update_job(1, attempts=[{"n": 1}])
+    assert db.create_job(_request(), 2.0, client="me")["client"] == "me"
+    db.close()
+
+
+def test_backup_file_copies_what_is_committed_and_counts_the_jobs(db, tmp_path):
+    first = db.create_job(_request(label="one"), 1.0)["id"]
+    db.add_iterations(first, [_item(1), _item(2)])
+    db.create_job(_request(label="two"), 2.0)
+    target = tmp_path / "made" / "for" / "backup.sqlite3"
+    with db.transaction():
+        db.update_job(first, label="not committed")
+        assert backup_file(db.path, target) == 2
+    copy = Database(target)
+    assert [row["label"] for row in copy.list_jobs()[0]] == ["two", "one"]
+    assert copy.history(first) == [_item(1), _item(2)]
+    copy.close()
+    with pytest.raises(sqlite3.OperationalError):  # read-only: a missing source is not created
+        backup_file(tmp_path / "absent.sqlite3", tmp_path / "x.sqlite3")
+    assert not (tmp_path / "absent.sqlite3").exists()

@@ -14,10 +14,11 @@ from pydantic import ValidationError
 from backend.core.config import Settings
 from backend.jobs import JobConflict
 from backend.schemas import JobCreate, SimulateRequest
-from backend.validation import domain_loc, invalid, model_options, normalize_job, normalize_simulation
+from backend.validation import (domain_loc, integration_steps, invalid, model_options, normalize_job,
+                                normalize_simulation)
 from heli_core.decision import ParameterError, dict_from_vector, get_preset
 from heli_core.optimize import HyperparameterError, UnknownAlgorithmError, get_algorithm
-from heli_core.options import ModelOptions, OptionError
+from heli_core.options import ModelOptions, OptionError, options_for_profile
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESET
 from heli_core.problem import ROBUST_SCENARIOS
 from heli_core.scenarios import ScenarioError
@@ -208,3 +209,63 @@ def test_fuzzy_parameters_are_checked_by_heli_core_naming_the_parameter():
     assert where == ("params", "K_p")
     where, _ = _refusal(lambda: normalize_simulation(_simulation(preset="moon"), SETTINGS))
     assert where == ("preset",)
+
+
+@pytest.mark.parametrize("nulls", [{"preset": None}, {"job_id": None, "params": None}])
+def test_an_explicit_null_source_is_refused_at_that_field(nulls):
+    where, message = _refusal(lambda: normalize_simulation(_simulation(**nulls), SETTINGS))
+    first = next(name for name in ("params", "preset", "job_id") if name in nulls)
+    assert where == (first,)
+    assert message == "must not be null; give exactly one of params, preset, job_id and omit the others"
+
+
+def test_no_source_at_all_says_none_was_given():
+    _, message = _refusal(lambda: normalize_simulation(_simulation(), SETTINGS))
+    assert message == "exactly one of params, preset, job_id must be given, got none"
+    _, message = _refusal(lambda: normalize_simulation(_simulation(preset="paper_mpso", job_id=2), SETTINGS))
+    assert message.endswith("got ['preset', 'job_id']")
+
+
+def test_a_jobs_simulation_with_another_controller_says_why():
+    where, message = _refusal(lambda: normalize_simulation(
+        _simulation(job_id=4, controller="pid"), SETTINGS, {"scenario": "nominal", "options": {}},
+        dict_from_vector(get_preset("helitune_de"))))
+    assert where == ("controller",) and message == "a job's parameters are fuzzy-controller parameters"
+
+
+def test_a_jobs_simulation_keeps_the_jobs_profile_unless_another_is_given():
+    best = dict_from_vector(get_preset("helitune_de"))
+    rig = options_for_profile("rig", {"t_final": 3.0})
+    job_request = {"scenario": "nominal", "profile": "rig", "options": rig.to_dict()}
+    assert normalize_simulation(_simulation(job_id=4), SETTINGS, job_request, best).options == rig
+    # options given: on top of the job's profile, not of the default one
+    call = normalize_simulation(_simulation(job_id=4, options={"t_final": 1.0}), SETTINGS, job_request, best)
+    assert call.options == options_for_profile("rig", {"t_final": 1.0})
+    # a profile given: that profile, not the job's resolved options
+    call = normalize_simulation(_simulation(job_id=4, profile="paper"), SETTINGS, job_request, best)
+    assert call.options == options_for_profile("paper", {})
+    older = {"scenario": "nominal", "options": {"t_final": 2.0}}  # a job stored before profiles existed
+    call = normalize_simulation(_simulation(job_id=4, options={"dt": 0.002}), SETTINGS, older, best)
+    assert call.options == options_for_profile("paper", {"dt": 0.002})
+
+
+def test_a_sampled_loop_counts_its_plant_substeps_as_integration_steps():
+    continuous = options_for_profile("paper", {"t_final": 2.0})
+    sampled = options_for_profile("rig", {"t_final": 2.0, "plant_substeps": 3})
+    assert integration_steps(continuous) == continuous.n_steps
+    assert integration_steps(sampled) == sampled.n_steps * 3 and sampled.n_steps == 2000
+
+
+def test_the_work_bound_counts_the_step_check_as_three_simulations():
+    job = tiny_job(iterations=10, population=8, step_check=True, options={"t_final": 2.0, "dt": 0.002})
+    work = 10 * 8 * 1000 * 3  # the run, and the run with the step halved (twice the steps)
+    normalize_job(JobCreate(**job), Settings(max_job_steps=work))
+    where, message = _refusal(lambda: normalize_job(JobCreate(**job), Settings(max_job_steps=work - 1)))
+    assert where == ("iterations",) and "simulations per candidate (3)" in message
+
+
+@pytest.mark.parametrize(("field", "value"), [("effort_weight", -1.0), ("robust_aggregate", "median")])
+def test_cost_options_are_checked_by_heli_core_even_past_the_schema(field, value):
+    body = JobCreate.model_construct(**(JobCreate(**tiny_job()).model_dump() | {field: value}))
+    where, message = _refusal(lambda: normalize_job(body, SETTINGS))
+    assert where == (field,) and "must be " in message and repr(value) in message
