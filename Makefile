@@ -9,12 +9,14 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 WARM := $(VENV)/.warm
+# axe-core (npm registry) for the dashboard's accessibility test, pinned in tests/frontend/axe
+AXE := tests/frontend/axe/node_modules/axe-core/axe.min.js
 
 # time box of one `make mutants` [s]; the next one resumes where it stopped
 MUTANTS_SECONDS ?= 3600
 MUTANTS_CHILDREN ?= 2
 
-.PHONY: install setup run test bench mutants kernel-mutants clean
+.PHONY: install setup test-setup run test bench mutants kernel-mutants clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,14 +29,21 @@ $(WARM): $(STAMP) $(wildcard heli_core/*.py)
 	$(PY) -m heli_core.warmup
 	touch $(WARM)
 
+$(AXE): tests/frontend/axe/package.json tests/frontend/axe/package-lock.json
+	cd tests/frontend/axe && npm ci --no-audit --no-fund
+	touch $(AXE)
+
 install: $(STAMP)
 
 setup: $(WARM)
 
+# the test tools beyond pip's: axe-core for the accessibility test (npm, not needed to run)
+test-setup: setup $(AXE)
+
 run: setup
 	$(VENV)/bin/helitune serve
 
-test: setup
+test: test-setup
 	$(PY) -m pytest -q
 
 bench: setup

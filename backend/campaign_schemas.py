@@ -68,13 +68,19 @@ class CampaignCreate(BaseModel):
 
 
 class CampaignEstimate(BaseModel):
-    """How long a campaign would take here, from a measurement made for this request."""
+    """How long a campaign would take here: heli_core.campaign.estimate.CampaignEstimate.to_dict()."""
 
-    evaluations: int = Field(description="runs x algorithms x iterations x population")
-    seconds_per_evaluation: float = Field(description="[s] one candidate of this objective on one core, measured now "
-                                                      "near a stable preset")
-    parallel: int = Field(description="runs at once: the workers (at most HELITUNE_CAMPAIGN_MAX_ACTIVE_JOBS)")
-    seconds: float = Field(description="[s] the estimated wall time, evaluations x seconds / parallel")
+    seconds: float = Field(description="[s] the estimated wall time")
+    runs: int
+    evaluations: int = Field(description="simulations of every run, counted by stepping each solver")
+    seconds_per_evaluation: float = Field(description="[s] wall, numba over every core, measured now")
+    optimizer_seconds: float = Field(description="[s] the solvers' own work, summed over the runs")
+    workers: int = Field(description="runs at once: the workers (at most HELITUNE_CAMPAIGN_MAX_ACTIVE_JOBS)")
+    cores: int
+    probe_seconds: float
+    probe_evaluations: int
+    warm_up_seconds: float
+    text: str = Field(description="the estimate in words, with what it rests on")
 
 
 class CampaignRun(BaseModel):

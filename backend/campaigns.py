@@ -23,7 +23,6 @@ from typing import Any
 from fastapi.exceptions import RequestValidationError
 
 from heli_core.campaign import CampaignConfig, CampaignConfigError
-from heli_core.campaign.estimate import evaluations
 from heli_core.campaign.report import label as algorithm_label
 from heli_core.campaign.service_support import convergence_bands, render_campaign_report, run_record
 from heli_core.campaign.stats import summary
@@ -101,7 +100,7 @@ def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[Campai
             effort_weight=body.effort_weight, robust_aggregate=body.robust_aggregate)
     except (CampaignConfigError, ValueError) as exc:
         raise invalid(domain_loc(exc), str(exc)) from None
-    total = evaluations(config)
+    total = config.runs * len(config.algorithms) * config.iterations * config.population
     if total > settings.max_campaign_evaluations:
         raise invalid(("runs",), f"runs x algorithms x iterations x population = {total:.3g} candidate evaluations "
                                  f"exceeds HELITUNE_MAX_CAMPAIGN_EVALUATIONS = {settings.max_campaign_evaluations:.3g}; "

@@ -155,9 +155,7 @@ export class CampaignTab {
       if (this.estimateAsked !== asked) return; // a newer form state is being estimated
       this.clearErrors();
       out.dataset.seconds = e.seconds;
-      out.textContent = `Estimated time: about ${fmtSeconds(e.seconds)} (${e.evaluations.toLocaleString("en")} ` +
-        `evaluations at ${fmt(e.seconds_per_evaluation * 1000, 3)} ms each on one core, measured just now; ` +
-        `${e.parallel} runs at once).`;
+      out.textContent = `Estimated time: ${e.text}.`;
     } catch (err) {
       if (this.estimateAsked !== asked) return;
       delete out.dataset.seconds;

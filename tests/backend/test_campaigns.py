@@ -174,15 +174,17 @@ def test_unknown_campaigns_are_404_on_every_route_and_4404_on_the_stream(client)
         assert getattr(closed.value, "rcvd", None) is not None and closed.value.rcvd.code == 4404
 
 
-def test_the_estimate_scales_a_measured_evaluation_to_the_whole_campaign(client):
+def test_the_estimate_is_the_clis_for_the_services_workers(client):
     body = tiny_campaign(runs=25, iterations=500, population=30)
     response = client.http.post("/api/campaign-estimate", json=body)
     assert response.status_code == 200, response.text
     estimate = response.json()
-    assert estimate["evaluations"] == 25 * 2 * 500 * 30
-    assert estimate["seconds_per_evaluation"] > 0 and estimate["parallel"] == 2
-    assert estimate["seconds"] == pytest.approx(estimate["evaluations"] * estimate["seconds_per_evaluation"] / 2)
-    assert client.http.post("/api/campaign-estimate", json=body | {"runs": 0}).status_code == 422
+    assert estimate["runs"] == 50 and estimate["workers"] == 2
+    assert estimate["evaluations"] >= 50 * 500 * 30  # each run: at least iterations x population simulations
+    assert estimate["seconds"] > 0 and estimate["seconds_per_evaluation"] > 0
+    assert f"{estimate['evaluations']:,}" in estimate["text"]
+    refused = client.http.post("/api/campaign-estimate", json=body | {"runs": 0})
+    assert refused.status_code == 422 and refused.json()["detail"][0]["loc"] == ["body", "runs"]
 
 
 def test_a_restart_mid_campaign_resumes_it_to_the_end(tmp_path):

@@ -28,6 +28,7 @@ from .streams import _client_gone, not_found, relay_until_final
 
 router = APIRouter(prefix="/api", tags=["campaigns"])
 ws_router = APIRouter(tags=["streams"])
+ESTIMATE_PROBE_SECONDS = 0.5  # the CLI probes 2 s; a request answers sooner
 CampaignId = Annotated[int, Path(ge=1, le=MAX_SQLITE_INT, description="campaign id")]
 NOT_FOUND = {404: {"description": "unknown campaign id", "content": {"application/json": {
     "example": {"detail": "campaign 42 not found"}}}}}
@@ -63,15 +64,17 @@ async def create_campaign(body: CampaignCreate, request: Request, campaigns: Cam
 
 
 @router.post("/campaign-estimate", response_model=CampaignEstimate, summary="How long a campaign would take",
-             description="Checks the body as POST /api/campaigns does, then times the campaign's objective on this "
-                         "machine (about half a second) and scales it to the whole campaign; nothing is stored.",
+             description="Checks the body as POST /api/campaigns does, then heli_core.campaign.estimate (the CLI's "
+                         "estimate): a short timed probe of the campaign's cost on this machine, scaled to every "
+                         "run on the service's workers; nothing is stored.",
              dependencies=[Depends(simulate_rate)], responses={**TOO_MANY, **TOO_LARGE})
 async def estimate(body: CampaignCreate, request: Request, settings: SettingsDep) -> dict[str, Any]:
     config, _ = normalize_campaign(body, settings)
     parallel = settings.campaign_max_active_jobs if settings.dask_scheduler else \
         min(settings.workers, settings.campaign_max_active_jobs)
     async with request.app.state.simulation_slots:
-        return await asyncio.to_thread(estimate_campaign, config, parallel)
+        estimate = await asyncio.to_thread(estimate_campaign, config, parallel, probe_seconds=ESTIMATE_PROBE_SECONDS)
+    return estimate.to_dict()
 
 
 @router.get("/campaigns", response_model=CampaignList, summary="List campaigns, newest first")
