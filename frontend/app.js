@@ -6,6 +6,7 @@ import { OptimizeTab } from "./js/optimize.js";
 import { TuneTab } from "./js/tune.js";
 import { CompareTab } from "./js/compare.js";
 import { ViewerTab } from "./js/viewer.js";
+import { CampaignTab } from "./js/campaign.js";
 import { AnalysisView } from "./js/analysis.js";
 import { ensureLogin } from "./js/auth.js";
 import { route, navigate, dispatch, startRouter, tabModules, registerTab, tabHash } from "./js/router.js";
@@ -20,9 +21,11 @@ const optimize = new OptimizeTab();
 const tune = new TuneTab();
 const compare = new CompareTab();
 const viewer = new ViewerTab(() => tune.snapshot());
+const campaign = new CampaignTab();
 const analysis = new AnalysisView();
 const modules = tabModules;
 for (const [name, module] of Object.entries({ optimize, tune, compare, viewer })) registerTab(name, module, TAB_HASH[name].slice(1));
+registerTab("campaign", campaign);
 let ready = false;
 let current = null;
 
@@ -116,6 +119,7 @@ async function start() {
   tune.init();
   compare.init();
   viewer.init();
+  campaign.init();
   analysis.init();
   bus.on("job-hidden", () => analysis.hide());
   bus.on("connection", setConnection);
