@@ -258,7 +258,7 @@ class JobManager:
         self.db.add_iterations(job_id, [item])
         self.db.update_job(job_id, iteration=item["iteration"], best_cost=item["best_cost"],
                            best_params=dict_from_vector(payload["best_x"]), nfev=item["nfev"],
-                           elapsed=item["elapsed"])
+                           elapsed=item["elapsed"], **_with_threads(row, payload.get("threads")))
         change["items"].append(item)
 
     def _on_checkpoint(self, job_id: int, row: Any, payload: dict, change: dict) -> None:
@@ -322,6 +322,17 @@ def _end_attempt(row: Any, outcome: str, error: str | None = None) -> list[dict[
     if attempts and attempts[-1]["ended_at"] is None:
         attempts[-1] = attempts[-1] | {"ended_at": time.time(), "outcome": outcome, "error": error}
     return attempts
+
+
+def _with_threads(row: Any, threads: int | None) -> dict[str, Any]:
+    """{"attempts": ...} with `threads` added to the open attempt's thread counts, if new there
+    (the local executor reports the numba threads each iteration ran with); else {}."""
+    attempts = json.loads(row["attempts"])
+    if threads is None or not attempts or attempts[-1]["ended_at"] is not None \
+            or threads in attempts[-1].get("threads", []):
+        return {}
+    attempts[-1] = attempts[-1] | {"threads": sorted([*attempts[-1].get("threads", []), int(threads)])}
+    return {"attempts": attempts}
 
 
 def _restore_point(checkpoint: tuple[int, bytes] | None) -> tuple[int, dict[str, Any]]:

@@ -120,6 +120,8 @@ class Attempt(BaseModel):
                                             "interrupted, lost (its worker died), suspended (handed on) or "
                                             "service stopped")
     error: str | None = Field(description="why it ended, for lost, failed and interrupted")
+    threads: list[int] = Field(default_factory=list, description="the numba thread counts its iterations "
+                               "ran with (local workers share the cores among the busy ones)")
 
 
 class JobPublic(BaseModel):
@@ -134,7 +136,7 @@ class JobPublic(BaseModel):
         "message": None, "worker_pid": 4242, "cancel_requested": False, "resumed_from": None,
         "cost": "RMSE, scenario nominal",
         "attempts": [{"worker_pid": 4242, "started_at": "2026-01-01T12:00:01Z", "from_iteration": 0,
-                      "ended_at": None, "outcome": None, "error": None}]}]})
+                      "ended_at": None, "outcome": None, "error": None, "threads": [2]}]}]})
 
     id: int
     label: str | None

@@ -95,6 +95,12 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+def core_share(cores: int, busy_workers: int) -> int:
+    """Threads one busy worker may use: the cores shared out among the busy workers (a lone
+    job gets them all, several never oversubscribe), at least one."""
+    return max(1, int(cores) // max(1, int(busy_workers)))
+
+
 def cap_numba_threads(threads: int) -> None:
     """Limit numba's parallel regions in this thread (and process) to `threads`."""
     try:
@@ -464,4 +470,4 @@ def make_executor(scheduler: str | None = None, max_workers: int | None = None) 
 
 
 __all__ = ["TaskFn", "TaskHandle", "Executor", "LocalProcessExecutor", "DaskExecutor", "make_executor",
-           "WorkerDiedError", "TaskError", "probe_task", "cap_numba_threads", "CANCEL"]
+           "WorkerDiedError", "TaskError", "probe_task", "cap_numba_threads", "core_share", "CANCEL"]

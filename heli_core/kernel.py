@@ -24,7 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 # --- option vector -----------------------------------------------------------------------
 OPT_DT = 0
@@ -96,6 +98,27 @@ N_SIG = len(SIGNAL_NAMES)
 (RES_COST, RES_IACS, RES_SAMPLES, RES_DIVERGED, RES_T_END, RES_ROWS, RES_SAT_FRONT, RES_SAT_BACK,
  RES_PEAK_FRONT, RES_PEAK_BACK) = range(10)
 RES_SIZE = 10
+
+
+@intrinsic
+def _borrowed(typingctx, arr):
+    """A view of ``arr`` that does not own it (no NRT meminfo): only for arrays whose owner
+    outlives the view (the arguments of the function that makes it).
+
+    Why: numba gives every array argument of an inlined helper its own reference, an atomic
+    increment and decrement per array per call. In the closed loop (a right-hand side of
+    eight arrays, four times per RK4 step) that was 30 % of a step (perf: NRT_incref and
+    NRT_decref). On a view without meminfo both are a null test LLVM folds away. The
+    arithmetic is untouched: results stay bit-for-bit those of the owning arrays."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        view = context.make_array(signature.args[0])(context, builder, value=args[0])
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        return view._getvalue()
+
+    return arr(arr), codegen
 
 
 @njit(cache=True, error_model="numpy")
@@ -424,21 +447,30 @@ def run_closed_loop(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: n
     integrated by OPT_SUBSTEPS RK4 steps to t_k+1, and the controller's own states (filter,
     adaptive weights or PID integrals) take one forward-Euler step of OPT_DT.
     """
+    n_state = N_STATE_FUZZY if opt[OPT_CONTROLLER] < 0.5 else N_STATE_PID
+    state = np.zeros((6, n_state))  # y, k1..k4, ytmp
+    signals = np.zeros((2, N_SIG))  # sig, scratch
+    phi = np.zeros(N_RULES)
+    return _integrate(coef, plant, eta, opt, dist_start, dist_mag, record, out, record_stride, state, signals, phi)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+               dist_start: np.ndarray, dist_mag: np.ndarray, record: bool, out: np.ndarray,
+               record_stride: int, state: np.ndarray, signals: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """run_closed_loop's loop, on borrowed views of its arguments (see _borrowed) and of the
+    scratch arrays it allocated (state: y, k1..k4, ytmp; signals: sig, scratch; phi)."""
+    coef, plant, eta, opt = _borrowed(coef), _borrowed(plant), _borrowed(eta), _borrowed(opt)
+    dist_start, dist_mag, out = _borrowed(dist_start), _borrowed(dist_mag), _borrowed(out)
+    state, signals, phi = _borrowed(state), _borrowed(signals), _borrowed(phi)
+    y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
+    sig, scratch = signals[0], signals[1]
     dt = opt[OPT_DT]
     n = int(opt[OPT_N_STEPS])
-    n_state = N_STATE_FUZZY if opt[OPT_CONTROLLER] < 0.5 else N_STATE_PID
+    n_state = y.shape[0]
     sampled = opt[OPT_SAMPLED] > 0.5
     rk4 = opt[OPT_RK4] > 0.5
     substeps = max(1, int(opt[OPT_SUBSTEPS]))
-    y = np.zeros(n_state)
-    k1 = np.zeros(n_state)
-    k2 = np.zeros(n_state)
-    k3 = np.zeros(n_state)
-    k4 = np.zeros(n_state)
-    ytmp = np.zeros(n_state)
-    sig = np.zeros(N_SIG)
-    scratch = np.zeros(N_SIG)
-    phi = np.zeros(N_RULES)
     sum_sq = 0.0
     iacs = 0.0
     samples = 0

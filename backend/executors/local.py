@@ -7,8 +7,12 @@ pipe and every process sentinel at once: it forwards the workers' events to the 
 queued jobs to idle workers, and when a worker dies it reports that worker's job as lost (the
 service requeues it from its last checkpoint) and starts a replacement.
 
-Workers run at a lower priority (nice) with numba limited to their share of the cores, so the
-service itself stays responsive while every worker is busy. A worker whose service is gone
+Workers run at a lower priority (nice), so the service itself stays responsive while every
+worker is busy. The cores are shared among the busy workers, not the started ones: before each
+iteration a worker sets numba's threads to heli_core.executors.core_share(cores, busy), the busy
+count kept in a shared value by the monitor, so a lone job's population is evaluated on every
+core and two jobs on two cores get one each (a job already in an iteration keeps its threads to
+the end of it). Each iteration event says how many threads it ran with ("threads"). A worker whose service is gone
 (its pipe closed, its parent changed) exits quietly, at once or after its current iteration.
 """
 
@@ -26,6 +30,8 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any
+
+from heli_core.executors import available_cores, core_share
 
 from .base import TERMINAL_EVENTS, Event, EventSink, Executor, JobSpec
 from .runner import run_job
@@ -98,8 +104,22 @@ def _send_or_exit(conn: Connection, message: tuple) -> None:
         os._exit(0)  # an orphan: nobody to report to, nothing to clean up (the service owns the database)
 
 
-def worker_main(conn: Connection, numba_threads: int, nice: int) -> None:
-    """A worker process: warm up, say ready, then run one job at a time until told to exit."""
+def _sharing_cores(control, busy: Any, cores: int):
+    """``control`` that first sets numba's threads to this worker's share of the cores."""
+    import numba
+
+    def control_and_share() -> str | None:
+        numba.set_num_threads(max(1, min(core_share(cores, busy.value), numba.config.NUMBA_NUM_THREADS)))
+        return control()
+
+    return control_and_share
+
+
+def worker_main(conn: Connection, numba_threads: int, nice: int, busy: Any = None, cores: int = 1) -> None:
+    """A worker process: warm up, say ready, then run one job at a time until told to exit.
+
+    ``busy`` (a shared int the service updates) counts the workers with a job; each iteration
+    runs on core_share(cores, busy) numba threads. Without it, always ``numba_threads``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C stops the service, which suspends us
     signal.signal(signal.SIGTERM, _Terminate.handle)
     if nice:
@@ -124,9 +144,12 @@ def worker_main(conn: Connection, numba_threads: int, nice: int) -> None:
             def report(kind: str, payload: dict[str, Any]) -> None:
                 if kind == "suspended" and _Terminate.requested:
                     payload = payload | {"retiring": True}  # give this worker no more jobs
+                elif kind == "iteration":
+                    payload = payload | {"threads": numba.get_num_threads()}
                 _send_or_exit(conn, (kind, spec.job_id, payload))
 
-            run_job(spec, report, _control(conn, spec.job_id, parent))
+            control = _control(conn, spec.job_id, parent)
+            run_job(spec, report, control if busy is None else _sharing_cores(control, busy, cores))
             _Terminate.busy = False
     sys.stdout.flush()
     sys.stderr.flush()
@@ -147,9 +170,13 @@ class _Worker:
 
 
 class LocalExecutor(Executor):
-    def __init__(self, workers: int, numba_threads: int = 1, nice: int = 0, cancel_grace: float = 30.0) -> None:
+    def __init__(self, workers: int, numba_threads: int = 1, nice: int = 0, cancel_grace: float = 30.0,
+                 cores: int | None = None) -> None:
+        """``numba_threads``: each worker's threads while it warms up; ``cores``: what the busy
+        workers share (default: this machine's)."""
         self.n_workers = workers
         self.numba_threads = numba_threads
+        self.cores = int(cores or available_cores())
         self.nice = nice
         self.cancel_grace = cancel_grace
         self._ctx = mp.get_context("spawn")
@@ -162,6 +189,7 @@ class LocalExecutor(Executor):
         self._sink: EventSink = lambda events: None
         self._thread: threading.Thread | None = None
         self._wake_r, self._wake_w = self._ctx.Pipe(duplex=False)
+        self._busy_workers = self._ctx.RawValue("i", 0)  # written by the monitor, read by the workers
 
     # -- interface ----------------------------------------------------------------------
 
@@ -227,7 +255,8 @@ class LocalExecutor(Executor):
 
     def _spawn(self) -> _Worker:
         parent, child = self._ctx.Pipe()
-        process = self._ctx.Process(target=worker_main, args=(child, self.numba_threads, self.nice),
+        process = self._ctx.Process(target=worker_main,
+                                    args=(child, self.numba_threads, self.nice, self._busy_workers, self.cores),
                                     name="helitune-worker", daemon=True)
         process.start()
         child.close()
@@ -275,6 +304,7 @@ class LocalExecutor(Executor):
                         self._bury(worker, events)
                 self._enforce_cancel_grace()
                 self._dispatch(events)
+                self._busy_workers.value = sum(w.job_id is not None for w in self._workers)
             if events:
                 try:
                     self._sink(events)
@@ -343,6 +373,8 @@ class LocalExecutor(Executor):
                 return
             if worker.ready and worker.job_id is None and worker.process.is_alive():
                 spec = self._pending.popleft()
+                # counted busy before it hears of the job, so its first iteration gets its share
+                self._busy_workers.value = sum(w.job_id is not None for w in self._workers) + 1
                 if not self._send(worker, ("run", spec)):
                     self._pending.appendleft(spec)
                     continue
