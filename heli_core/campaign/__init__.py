@@ -11,8 +11,19 @@
 """
 
 from .config import QUICK, CampaignConfig, CampaignConfigError, parse_algorithms
-from .report import build_report
-from .runner import load_config, load_runs, run_campaign, run_task
+
+# report (scipy.stats: about 1 s to import) and runner load on first use, so that commands
+# which only register `helitune campaign` (every `helitune simulate`) do not pay for them
+_LAZY = {"build_report": "report", "load_config": "runner", "load_runs": "runner", "run_campaign": "runner",
+         "run_task": "runner"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["CampaignConfig", "CampaignConfigError", "QUICK", "parse_algorithms", "run_campaign", "run_task",
            "load_runs", "load_config", "build_report"]
