@@ -11,7 +11,12 @@ throughputs (the deploy issue wants it within 10 %). "Workers busy" is the time 
 summed, over workers x wall time: what the executor itself loses to dispatch, events and
 idle tails; the throughputs also move with the machine's other load.
 
-    .venv/bin/python bench/bench_campaign.py [--workers 2] [--runs 2] [--iterations 10]
+    .venv/bin/python bench/bench_campaign.py [--workers 2] [--runs 2] [--iterations 10] [--profile rig]
+    .venv/bin/python bench/bench_campaign.py --profile rig --dask-scaling   # 1 vs 2 Dask workers
+
+`--dask-scaling` measures instead how the throughput scales on a Dask LocalCluster: the same
+slice on a cluster of one worker process and on one of `--workers`, each started fresh for its
+slice and warmed up, alternating (target: >= 1.8x with 2 workers, issue 12).
 
 The per-iteration cost grows along a run (early random particles often diverge and end their
 simulation early), so a slice from the start of the runs underestimates: the estimate is a
@@ -23,6 +28,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import sys
 import tempfile
 import time
@@ -35,6 +41,35 @@ from heli_core.executors import DaskExecutor, Executor, LocalProcessExecutor  # 
 
 FULL = {"algorithms": 8, "runs": 25, "iterations": 500}
 TARGET_OVERHEAD = 0.10
+TARGET_SCALING = 1.8  # 2 Dask workers over 1
+
+
+def dask_slice(workers: int, config: CampaignConfig, folder: Path) -> tuple[float, float]:
+    """timed_slice on a fresh LocalCluster of `workers` processes x 1 thread, warmed up first."""
+    import distributed
+
+    with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster, set_as_default=False) as client, DaskExecutor(client) as executor:
+        warm_up(executor, folder / "warm")
+        return timed_slice(executor, config, folder / "slice")
+
+
+def dask_scaling(args: argparse.Namespace, config: CampaignConfig, iterations: int, total: int) -> None:
+    sizes = (1, args.workers)
+    walls: dict[int, list[float]] = {n: [] for n in sizes}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.rounds):
+            for n in sizes:
+                wall, _ = dask_slice(n, config, Path(tmp) / f"{n}-{r}")
+                walls[n].append(wall)
+    rates = {n: iterations * len(w) / sum(w) for n, w in walls.items()}
+    for n in sizes:
+        print(f"Dask LocalCluster, {n} worker(s) x 1 thread: {rates[n]:.2f} iterations/s "
+              f"(slices {', '.join(f'{x:.1f}' for x in walls[n])} s); full campaign >= {total / rates[n] / 3600:.1f} h")
+    ratio = rates[args.workers] / rates[1]
+    print(f"{args.workers} workers / 1 worker: {ratio:.2f}x (target >= {TARGET_SCALING}x: "
+          f"{'met' if ratio >= TARGET_SCALING else 'NOT met'}); load average {os.getloadavg()[0]:.1f}")
 
 
 def warm_up(executor: Executor, folder: Path) -> None:
@@ -63,14 +98,20 @@ def main() -> None:
     parser.add_argument("--population", type=int, default=30)
     parser.add_argument("--rounds", type=int, default=2, help="slices per path, alternating local and Dask")
     parser.add_argument("--skip-dask", action="store_true")
+    parser.add_argument("--profile", default="paper", help="model profile of the campaign (paper, rig)")
+    parser.add_argument("--dask-scaling", action="store_true", help="1 vs --workers Dask workers instead")
     args = parser.parse_args()
 
-    config = CampaignConfig(runs=args.runs, iterations=args.iterations, population=args.population)
+    config = CampaignConfig(runs=args.runs, iterations=args.iterations, population=args.population,
+                            profile=args.profile)
     iterations = len(config.planned()) * args.iterations
     total = FULL["algorithms"] * FULL["runs"] * FULL["iterations"]
     print(f"slice: {len(config.algorithms)} algorithms x {args.runs} runs x {args.iterations} iterations x "
           f"population {args.population} = {iterations} iterations, {args.workers} workers, "
-          f"{args.rounds} rounds per path (alternating)")
+          f"{args.rounds} rounds per path (alternating), profile {args.profile}; load average {os.getloadavg()[0]:.1f}")
+    if args.dask_scaling:
+        dask_scaling(args, config, iterations, total)
+        return
     with contextlib.ExitStack() as stack, tempfile.TemporaryDirectory() as tmp:
         paths: dict[str, Executor] = {"local processes": stack.enter_context(LocalProcessExecutor(args.workers))}
         if not args.skip_dask:

@@ -7,14 +7,27 @@ Prints, in one process so the ratios compare like with like:
   - the rig profile's sampled loop (controller at 1 kHz, zero-order hold, plant RK4) against
     the continuous loop at dt = 1 ms, the same parameters, alternated in the same process.
 
-Run: .venv/bin/python bench/bench_kernel.py [--repeats N]
+With `--against REV` (a git revision, e.g. dce2d0f, the kernel before issue 12) it also compiles
+that revision's heli_core/kernel.py (uncached, in a temporary folder) and times it against the
+current kernel, the same parameters and packed arrays, alternated: the speed-up as a ratio
+measured in one process, and whether the costs are bit-for-bit the same.
+
+Targets (issue 12): continuous <= 10 ms per 20 s simulation (2 ms stays open), rig profile
+<= 3 ms, both on one core.
+
+Run: .venv/bin/python bench/bench_kernel.py [--repeats N] [--against REV]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -42,6 +55,7 @@ def best_of(fn, repeats: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--against", metavar="REV", help="also time the kernel of this git revision")
     args = parser.parse_args()
     options = ModelOptions()
     cores = numba.config.NUMBA_NUM_THREADS
@@ -80,6 +94,45 @@ def main() -> None:
 
     numba.set_num_threads(1)
     sampled_loop_figures(x_de, args.repeats)
+    if args.against:
+        against_revision(args.against, x_de, args.repeats)
+
+
+def load_kernel_of(revision: str):
+    """heli_core/kernel.py of a git revision as a module of its own, numba's cache off."""
+    repo = Path(__file__).resolve().parents[1]
+    source = subprocess.run(["git", "-C", str(repo), "show", f"{revision}:heli_core/kernel.py"], check=True,
+                            capture_output=True, text=True).stdout.replace("cache=True", "cache=False")
+    path = Path(tempfile.mkdtemp()) / f"kernel_{revision}.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[path.stem] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def against_revision(revision: str, x: np.ndarray, repeats: int) -> None:
+    """The current kernel against `revision`'s: paper and rig profiles, alternated, one core."""
+    from heli_core import kernel as current
+
+    old = load_kernel_of(revision)
+    print(f"compiling the kernel of {revision} (uncached) ...", flush=True)
+    for profile in ("paper", "rig"):
+        p = pack("nominal", options_for_profile(profile))
+        args = (x, p.plant, p.eta, p.opt, p.dist_start, p.dist_mag)
+        costs = {"old": old.closed_loop_cost(*args), "new": current.closed_loop_cost(*args)}
+        times = {"old": [], "new": []}
+        for _ in range(repeats):
+            for name, kernel in (("old", old), ("new", current)):
+                t0 = time.perf_counter()
+                kernel.closed_loop_cost(*args)
+                times[name].append(time.perf_counter() - t0)
+        same = "bit-for-bit the same cost" if costs["old"] == costs["new"] else \
+            f"costs differ by {costs['new'] - costs['old']:.3e}"
+        print(f"{profile:6s} profile: {revision} {min(times['old']) * 1e3:7.2f} ms, now {min(times['new']) * 1e3:7.2f} ms "
+              f"per 20 s simulation, one core: {min(times['old']) / min(times['new']):.2f}x faster; {same}")
+    print(f"load average {os.getloadavg()[0]:.1f}")
 
 
 def sampled_loop_figures(x: np.ndarray, repeats: int) -> None:
@@ -99,7 +152,8 @@ def sampled_loop_figures(x: np.ndarray, repeats: int) -> None:
     base = min(times["continuous, RK4 dt = 1 ms"])
     for name, ts in times.items():
         print(f"{name:48s} {min(ts) * 1e3:7.2f} ms per 20 s simulation, one core, "
-              f"{base / min(ts):.2f}x the continuous loop  (target >= 3x for the 1 kHz loop)")
+              f"{base / min(ts):.2f}x the continuous loop")
+    print(f"targets: continuous <= 10 ms, rig profile <= 3 ms; load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
