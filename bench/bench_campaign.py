@@ -35,6 +35,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_mpso_run import one_core_simulation_seconds  # noqa: E402
 
 from heli_core.campaign import CampaignConfig, run_campaign  # noqa: E402
 from heli_core.executors import DaskExecutor, Executor, LocalProcessExecutor  # noqa: E402
@@ -81,13 +84,30 @@ def warm_up(executor: Executor, folder: Path) -> None:
 
 
 def timed_slice(executor: Executor, config: CampaignConfig, folder: Path) -> tuple[float, float]:
-    """(wall seconds of the slice, seconds the tasks spent running, summed over the runs)."""
+    """(wall seconds of the slice, seconds the tasks spent running, summed over the runs);
+    the slice's simulations (nfev, summed) go to SIMULATIONS."""
     started = time.perf_counter()
     outcome = run_campaign(config, folder, executor, log=lambda line: None, checkpoint_seconds=1e9)
     if outcome.failed:
         raise SystemExit(f"runs failed: {outcome.failed}")
     wall = time.perf_counter() - started
-    return wall, sum(json.loads(p.read_text())["task_seconds"] for p in folder.glob("runs/*.json"))
+    runs = [json.loads(p.read_text()) for p in folder.glob("runs/*.json")]
+    SIMULATIONS.append(sum(r["nfev"] for r in runs))
+    return wall, sum(r["task_seconds"] for r in runs)
+
+
+SIMULATIONS: list[int] = []
+
+
+def quiet_machine_estimate(config: CampaignConfig, iterations: int, total: int, workers: int) -> None:
+    """The full campaign at the speed of a one-core simulation measured now (the load's share out)."""
+    problem = config.problem()
+    baseline = one_core_simulation_seconds(problem, problem.bounds_for("mpso").mean(axis=1))
+    per_iteration = sum(SIMULATIONS) / (iterations * len(SIMULATIONS))
+    hours = total * per_iteration * baseline / workers / 3600
+    print(f"baseline in this run: one simulation on one core {baseline * 1e3:.2f} ms; the slices ran "
+          f"{per_iteration:.1f} simulations per iteration; at the baseline's speed on {workers} cores the full "
+          f"campaign takes {hours:.1f} h (target <= 3 h on the rig profile)")
 
 
 def main() -> None:
@@ -137,6 +157,7 @@ def main() -> None:
             print(f"{name}: {rates[name]:.2f} iterations/s (slices {', '.join(f'{x:.1f}' for x in w)} s); "
                   f"workers busy {sum(busy[name]) / (args.workers * sum(w)):.1%} of the wall time; "
                   f"full campaign (8 x 25 x 500) >= {total / rates[name] / 3600:.1f} h")
+        quiet_machine_estimate(config, iterations, total, args.workers)
         if len(rates) == 2:
             local, dask = rates.values()
             extra = local / dask - 1
