@@ -105,7 +105,7 @@ def quiet_machine_estimate(config: CampaignConfig, iterations: int, total: int, 
     baseline = one_core_simulation_seconds(problem, problem.bounds_for("mpso").mean(axis=1))
     per_iteration = sum(SIMULATIONS) / (iterations * len(SIMULATIONS))
     hours = total * per_iteration * baseline / workers / 3600
-    print(f"baseline in this run: one simulation on one core {baseline * 1e3:.2f} ms; the slices ran "
+    print(f"baseline in this run: one simulation on one core {baseline * 1e3:.2f} ms of CPU; the slices ran "
           f"{per_iteration:.1f} simulations per iteration; at the baseline's speed on {workers} cores the full "
           f"campaign takes {hours:.1f} h (target <= 3 h on the rig profile)")
 

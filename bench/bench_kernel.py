@@ -122,17 +122,30 @@ def against_revision(revision: str, x: np.ndarray, repeats: int) -> None:
         p = pack("nominal", options_for_profile(profile))
         args = (x, p.plant, p.eta, p.opt, p.dist_start, p.dist_mag)
         costs = {"old": old.closed_loop_cost(*args), "new": current.closed_loop_cost(*args)}
-        times = {"old": [], "new": []}
-        for _ in range(repeats):
-            for name, kernel in (("old", old), ("new", current)):
-                t0 = time.perf_counter()
-                kernel.closed_loop_cost(*args)
-                times[name].append(time.perf_counter() - t0)
+        walls, cpus = alternate({"old": lambda: old.closed_loop_cost(*args),
+                                 "new": lambda: current.closed_loop_cost(*args)}, repeats)
         same = "bit-for-bit the same cost" if costs["old"] == costs["new"] else \
             f"costs differ by {costs['new'] - costs['old']:.3e}"
-        print(f"{profile:6s} profile: {revision} {min(times['old']) * 1e3:7.2f} ms, now {min(times['new']) * 1e3:7.2f} ms "
-              f"per 20 s simulation, one core: {min(times['old']) / min(times['new']):.2f}x faster; {same}")
+        print(f"{profile:6s} profile: {revision} {walls['old'] * 1e3:7.2f} ms, now {walls['new'] * 1e3:7.2f} ms per 20 s "
+              f"simulation, one core: {walls['old'] / walls['new']:.2f}x faster (CPU: {cpus['old'] * 1e3:.2f} ms, "
+              f"{cpus['new'] * 1e3:.2f} ms, {cpus['old'] / cpus['new']:.2f}x); {same}")
     print(f"load average {os.getloadavg()[0]:.1f}")
+
+
+def alternate(runs: dict, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Best wall and best CPU time (this thread's: what a busy machine's time-slicing does not
+    inflate) of each run, the runs alternated `repeats` times after one warm-up call each."""
+    for fn in runs.values():
+        fn()
+    walls = {name: np.inf for name in runs}
+    cpus = {name: np.inf for name in runs}
+    for _ in range(repeats):
+        for name, fn in runs.items():
+            c0, t0 = time.thread_time(), time.perf_counter()
+            fn()
+            walls[name] = min(walls[name], time.perf_counter() - t0)
+            cpus[name] = min(cpus[name], time.thread_time() - c0)
+    return walls, cpus
 
 
 def sampled_loop_figures(x: np.ndarray, repeats: int) -> None:
@@ -140,19 +153,17 @@ def sampled_loop_figures(x: np.ndarray, repeats: int) -> None:
     variants = {"continuous, RK4 dt = 1 ms": ModelOptions(),
                 "sampled 1 kHz, paper model": ModelOptions(controller_rate_hz=1000.0),
                 "rig profile (1 kHz, limits, physical gravity)": options_for_profile("rig")}
-    packs = {name: pack("nominal", o) for name, o in variants.items()}
-    for p in packs.values():
-        batch_cost(x[None], packed=p)
-    times = {name: [] for name in variants}
-    for _ in range(repeats):
-        for name, p in packs.items():
-            t0 = time.perf_counter()
-            batch_cost(x[None], packed=p)
-            times[name].append(time.perf_counter() - t0)
-    base = min(times["continuous, RK4 dt = 1 ms"])
-    for name, ts in times.items():
-        print(f"{name:48s} {min(ts) * 1e3:7.2f} ms per 20 s simulation, one core, "
-              f"{base / min(ts):.2f}x the continuous loop")
+    from heli_core import kernel
+
+    runs = {}
+    for name, o in variants.items():
+        p = pack("nominal", o)
+        runs[name] = (lambda p=p: kernel.closed_loop_cost(x, p.plant, p.eta, p.opt, p.dist_start, p.dist_mag))
+    walls, cpus = alternate(runs, repeats)
+    base = walls["continuous, RK4 dt = 1 ms"]
+    for name in runs:
+        print(f"{name:48s} {walls[name] * 1e3:7.2f} ms per 20 s simulation, one core "
+              f"({cpus[name] * 1e3:.2f} ms of this thread's CPU), {base / walls[name]:.2f}x the continuous loop")
     print(f"targets: continuous <= 10 ms, rig profile <= 3 ms; load average {os.getloadavg()[0]:.1f}")
 
 

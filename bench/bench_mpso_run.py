@@ -54,13 +54,15 @@ class TimedProblem:
 
 
 def one_core_simulation_seconds(problem: HelicopterProblem, x: np.ndarray, repeats: int = 5) -> float:
-    """Best of `repeats` one-candidate evaluations on one core: the baseline the run is read against."""
+    """Best of `repeats` one-candidate evaluations on one core, in this thread's CPU seconds
+    (with one numba thread the batch runs in the calling thread): what a quiet core takes, the
+    baseline a run on a busy machine is read against."""
     cap_numba_threads(1)
     best = math.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         problem(x[None, :])
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.thread_time() - t0)
     cap_numba_threads(available_cores())
     return best
 
@@ -105,7 +107,7 @@ def main() -> None:
           f"{timed.rows} simulations, {timed.seconds / timed.rows * 1e3:.1f} ms of wall time each with {cores} cores in parallel")
     print(f"  best RMSE after {args.iterations} iterations: {report.best_cost:.4f}")
     quiet = timed.rows * baseline / cores * PAPER_ITERATIONS / args.iterations
-    print(f"  baseline in this run: one simulation of the bounds' midpoint on one core, best of 5 before and after: "
+    print(f"  baseline in this run: one simulation of the bounds' midpoint on one core, best of 5 before and after, CPU time: "
           f"{baseline * 1e3:.2f} ms; the run's {timed.seconds / timed.rows * cores * 1e3:.1f} core-ms per simulation "
           f"are {timed.seconds / timed.rows * cores / baseline:.2f}x that; at the baseline's speed on {cores} cores "
           f"the 500 iterations would take {quiet:.0f} s")
