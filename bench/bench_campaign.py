@@ -61,15 +61,18 @@ def dask_slice(workers: int, config: CampaignConfig, folder: Path) -> tuple[floa
 def dask_scaling(args: argparse.Namespace, config: CampaignConfig, iterations: int, total: int) -> None:
     sizes = (1, args.workers)
     walls: dict[int, list[float]] = {n: [] for n in sizes}
+    busy: dict[int, float] = {n: 0.0 for n in sizes}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
             for n in sizes:
-                wall, _ = dask_slice(n, config, Path(tmp) / f"{n}-{r}")
+                wall, task_seconds = dask_slice(n, config, Path(tmp) / f"{n}-{r}")
                 walls[n].append(wall)
+                busy[n] += task_seconds
     rates = {n: iterations * len(w) / sum(w) for n, w in walls.items()}
     for n in sizes:
         print(f"Dask LocalCluster, {n} worker(s) x 1 thread: {rates[n]:.2f} iterations/s "
-              f"(slices {', '.join(f'{x:.1f}' for x in walls[n])} s); full campaign >= {total / rates[n] / 3600:.1f} h")
+              f"(slices {', '.join(f'{x:.1f}' for x in walls[n])} s); workers busy "
+              f"{busy[n] / (n * sum(walls[n])):.1%} of the wall time; full campaign >= {total / rates[n] / 3600:.1f} h")
     ratio = rates[args.workers] / rates[1]
     print(f"{args.workers} workers / 1 worker: {ratio:.2f}x (target >= {TARGET_SCALING}x: "
           f"{'met' if ratio >= TARGET_SCALING else 'NOT met'}); load average {os.getloadavg()[0]:.1f}")
