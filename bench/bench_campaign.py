@@ -15,8 +15,9 @@ idle tails; the throughputs also move with the machine's other load.
     .venv/bin/python bench/bench_campaign.py --profile rig --dask-scaling   # 1 vs 2 Dask workers
 
 `--dask-scaling` measures instead how the throughput scales on a Dask LocalCluster: the same
-slice on a cluster of one worker process and on one of `--workers`, each started fresh for its
-slice and warmed up, alternating (target: >= 1.8x with 2 workers, issue 12).
+slice on a cluster of one worker process and on one of `--workers`, each worker with one numba
+thread (one core each), each cluster started fresh for its slice and warmed up, alternating
+(target: >= 1.8x with 2 workers, issue 12).
 
 The per-iteration cost grows along a run (early random particles often diverge and end their
 simulation early), so a slice from the start of the runs underestimates: the estimate is a
@@ -51,8 +52,10 @@ def dask_slice(workers: int, config: CampaignConfig, folder: Path) -> tuple[floa
     """timed_slice on a fresh LocalCluster of `workers` processes x 1 thread, warmed up first."""
     import distributed
 
+    # one numba thread per worker (NUMBA_NUM_THREADS caps heli_core's core share): a lone worker
+    # would otherwise evaluate on every core and there would be nothing to scale
     with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"}) as cluster, \
             distributed.Client(cluster, set_as_default=False) as client, DaskExecutor(client) as executor:
         warm_up(executor, folder / "warm")
         return timed_slice(executor, config, folder / "slice")
