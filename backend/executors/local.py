@@ -12,8 +12,9 @@ worker is busy. The cores are shared among the busy workers, not the started one
 iteration a worker sets numba's threads to heli_core.executors.core_share(cores, busy), the busy
 count kept in a shared value by the monitor, so a lone job's population is evaluated on every
 core and two jobs on two cores get one each (a job already in an iteration keeps its threads to
-the end of it). Each iteration event says how many threads it ran with ("threads"). A worker whose service is gone
-(its pipe closed, its parent changed) exits quietly, at once or after its current iteration.
+the end of it). Each iteration event says how many threads it ran with ("threads"). A worker
+whose service is gone (its pipe closed, its parent changed) exits quietly, at once or after its
+current iteration.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
@@ -104,7 +106,7 @@ def _send_or_exit(conn: Connection, message: tuple) -> None:
         os._exit(0)  # an orphan: nobody to report to, nothing to clean up (the service owns the database)
 
 
-def _sharing_cores(control, busy: Any, cores: int):
+def _sharing_cores(control: Callable[[], str | None], busy: Any, cores: int) -> Callable[[], str | None]:
     """``control`` that first sets numba's threads to this worker's share of the cores."""
     import numba
 
