@@ -7,14 +7,27 @@ Prints, in one process so the ratios compare like with like:
   - the rig profile's sampled loop (controller at 1 kHz, zero-order hold, plant RK4) against
     the continuous loop at dt = 1 ms, the same parameters, alternated in the same process.
 
-Run: .venv/bin/python bench/bench_kernel.py [--repeats N]
+With `--against REV` (a git revision, e.g. dce2d0f, the kernel before issue 12) it also compiles
+that revision's heli_core/kernel.py (uncached, in a temporary folder) and times it against the
+current kernel, the same parameters and packed arrays, alternated: the speed-up as a ratio
+measured in one process, and whether the costs are bit-for-bit the same.
+
+Targets (issue 12): continuous <= 10 ms per 20 s simulation (2 ms stays open), rig profile
+<= 3 ms, both on one core.
+
+Run: .venv/bin/python bench/bench_kernel.py [--repeats N] [--against REV]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -42,6 +55,7 @@ def best_of(fn, repeats: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--against", metavar="REV", help="also time the kernel of this git revision")
     args = parser.parse_args()
     options = ModelOptions()
     cores = numba.config.NUMBA_NUM_THREADS
@@ -80,6 +94,58 @@ def main() -> None:
 
     numba.set_num_threads(1)
     sampled_loop_figures(x_de, args.repeats)
+    if args.against:
+        against_revision(args.against, x_de, args.repeats)
+
+
+def load_kernel_of(revision: str):
+    """heli_core/kernel.py of a git revision as a module of its own, numba's cache off."""
+    repo = Path(__file__).resolve().parents[1]
+    source = subprocess.run(["git", "-C", str(repo), "show", f"{revision}:heli_core/kernel.py"], check=True,
+                            capture_output=True, text=True).stdout.replace("cache=True", "cache=False")
+    path = Path(tempfile.mkdtemp()) / f"kernel_{revision}.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[path.stem] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def against_revision(revision: str, x: np.ndarray, repeats: int) -> None:
+    """The current kernel against `revision`'s: paper and rig profiles, alternated, one core."""
+    from heli_core import kernel as current
+
+    old = load_kernel_of(revision)
+    print(f"compiling the kernel of {revision} (uncached) ...", flush=True)
+    for profile in ("paper", "rig"):
+        p = pack("nominal", options_for_profile(profile))
+        args = (x, p.plant, p.eta, p.opt, p.dist_start, p.dist_mag)
+        costs = {"old": old.closed_loop_cost(*args), "new": current.closed_loop_cost(*args)}
+        walls, cpus = alternate({"old": lambda: old.closed_loop_cost(*args),
+                                 "new": lambda: current.closed_loop_cost(*args)}, repeats)
+        same = "bit-for-bit the same cost" if costs["old"] == costs["new"] else \
+            f"costs differ by {costs['new'] - costs['old']:.3e}"
+        print(f"{profile:6s} profile: {revision} {walls['old'] * 1e3:7.2f} ms, now {walls['new'] * 1e3:7.2f} ms per 20 s "
+              f"simulation, one core: {walls['old'] / walls['new']:.2f}x faster (CPU: {cpus['old'] * 1e3:.2f} ms, "
+              f"{cpus['new'] * 1e3:.2f} ms, {cpus['old'] / cpus['new']:.2f}x); {same}")
+    print(f"load average {os.getloadavg()[0]:.1f}")
+
+
+def alternate(runs: dict, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Best wall and best CPU time (this thread's: what a busy machine's time-slicing does not
+    inflate) of each run, the runs alternated `repeats` times after one warm-up call each."""
+    for fn in runs.values():
+        fn()
+    walls = {name: np.inf for name in runs}
+    cpus = {name: np.inf for name in runs}
+    for _ in range(repeats):
+        for name, fn in runs.items():
+            c0, t0 = time.thread_time(), time.perf_counter()
+            fn()
+            walls[name] = min(walls[name], time.perf_counter() - t0)
+            cpus[name] = min(cpus[name], time.thread_time() - c0)
+    return walls, cpus
 
 
 def sampled_loop_figures(x: np.ndarray, repeats: int) -> None:
@@ -87,19 +153,18 @@ def sampled_loop_figures(x: np.ndarray, repeats: int) -> None:
     variants = {"continuous, RK4 dt = 1 ms": ModelOptions(),
                 "sampled 1 kHz, paper model": ModelOptions(controller_rate_hz=1000.0),
                 "rig profile (1 kHz, limits, physical gravity)": options_for_profile("rig")}
-    packs = {name: pack("nominal", o) for name, o in variants.items()}
-    for p in packs.values():
-        batch_cost(x[None], packed=p)
-    times = {name: [] for name in variants}
-    for _ in range(repeats):
-        for name, p in packs.items():
-            t0 = time.perf_counter()
-            batch_cost(x[None], packed=p)
-            times[name].append(time.perf_counter() - t0)
-    base = min(times["continuous, RK4 dt = 1 ms"])
-    for name, ts in times.items():
-        print(f"{name:48s} {min(ts) * 1e3:7.2f} ms per 20 s simulation, one core, "
-              f"{base / min(ts):.2f}x the continuous loop  (target >= 3x for the 1 kHz loop)")
+    from heli_core import kernel
+
+    runs = {}
+    for name, o in variants.items():
+        p = pack("nominal", o)
+        runs[name] = (lambda p=p: kernel.closed_loop_cost(x, p.plant, p.eta, p.opt, p.dist_start, p.dist_mag))
+    walls, cpus = alternate(runs, repeats)
+    base = walls["continuous, RK4 dt = 1 ms"]
+    for name in runs:
+        print(f"{name:48s} {walls[name] * 1e3:7.2f} ms per 20 s simulation, one core "
+              f"({cpus[name] * 1e3:.2f} ms of this thread's CPU), {base / walls[name]:.2f}x the continuous loop")
+    print(f"targets: continuous <= 10 ms, rig profile <= 3 ms; load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -13,9 +13,21 @@ progress bar, and ``cli`` the ``helitune campaign`` command.
 """
 
 from .config import QUICK, CampaignConfig, CampaignConfigError, parse_algorithms
-from .estimate import CampaignEstimate, estimate_campaign
-from .report import ReportOptions, build_report, compute_tables, render_report
-from .runner import CampaignProgress, load_config, load_runs, run_campaign, run_task
+
+# report (scipy.stats: about 1 s to import), runner and estimate load on first use, so that
+# commands which only register `helitune campaign` (every `helitune simulate`) do not pay for them
+_LAZY = {"build_report": "report", "compute_tables": "report", "render_report": "report",
+         "ReportOptions": "report", "load_config": "runner", "load_runs": "runner", "run_campaign": "runner",
+         "run_task": "runner", "CampaignProgress": "runner", "estimate_campaign": "estimate",
+         "CampaignEstimate": "estimate"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["CampaignConfig", "CampaignConfigError", "QUICK", "parse_algorithms", "run_campaign", "run_task",
            "load_runs", "load_config", "build_report", "render_report", "compute_tables", "ReportOptions",
