@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .decision import N_PARAMS, TABLE4_BOUNDS, WIDE_BOUNDS
+from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
 from .pid import N_PID_PARAMS
 import math
 
@@ -27,7 +27,7 @@ from . import kernel as K
 from .errors import FieldError
 from .options import ModelOptions
 from .scenarios import SCENARIOS, get_scenario
-from .simulate import PackedProblem, batch_cost, pack
+from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost, pack
 
 BOUND_POLICIES = ("paper", "table4", "wide")
 PAPER_BOUNDED_ALGORITHMS = frozenset({"mpso", "aco", "ica"})
@@ -60,6 +60,10 @@ def bounds_for(algorithm: str, bound_policy: str = "paper") -> np.ndarray:
     if bound_policy == "table4" or (bound_policy == "paper" and algorithm in PAPER_BOUNDED_ALGORITHMS):
         return TABLE4_BOUNDS.copy()
     return WIDE_BOUNDS.copy()
+
+
+# the cost of a candidate outside the parameter domain: the divergence penalty at t = 0
+OUT_OF_DOMAIN_COST = 2.0 * K.DIVERGED_COST
 
 
 @dataclass
@@ -116,8 +120,28 @@ class HelicopterProblem:
             costs = np.maximum(costs, other) if worst else costs + other
         return costs if worst else costs / len(packs)
 
-    def __call__(self, X: np.ndarray) -> np.ndarray:
+    def in_domain(self, X: np.ndarray) -> np.ndarray:
+        """(n,) bools: the candidates heli_core.simulate would accept (finite, within
+        decision.VALUE_LIMITS, or 0..PID_GAIN_LIMIT for the PID's gains)."""
         X = np.atleast_2d(X)
+        if self.controller == "fuzzy":
+            low, high = VALUE_LIMITS[:, 0], VALUE_LIMITS[:, 1]
+        else:
+            low, high = 0.0, PID_GAIN_LIMIT
+        return np.all(np.isfinite(X) & (X >= low) & (X <= high), axis=1)
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """Costs of the candidates X (n, dim). A candidate outside the parameter domain (MPSO's
+        boxes may grow past 0: a negative gain or adaptation rate) is not simulated and costs
+        OUT_OF_DOMAIN_COST, a run diverged at t = 0, so no optimizer can return a best that
+        `simulate` refuses (docs/MODEL.md, silent choices)."""
+        X = np.atleast_2d(X)
+        inside = self.in_domain(X)
+        if not inside.all():
+            costs = np.full(X.shape[0], OUT_OF_DOMAIN_COST)
+            if inside.any():
+                costs[inside] = self(X[inside])
+            return costs
         costs = self._aggregate_cost(X, self._packed)
         if self._packed_half:
             refined = self._aggregate_cost(X, self._packed_half)
