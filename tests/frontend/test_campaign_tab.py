@@ -36,10 +36,11 @@ def started_campaign_id(page) -> int:
 
 def test_launch_watch_and_read_a_campaign(page, api):
     open_dashboard(page, "campaign")
-    fill_campaign_form(page)
+    # runs long enough (a second or more each) that the four do not all finish between two updates
+    fill_campaign_form(page, iterations=80, population=6)
     # the estimate comes from the service's measurement of this very setting, before starting
-    estimate = api.post("api/campaign-estimate", json={"algorithms": ["mpso", "pso"], "runs": 2, "iterations": 6,
-                                                          "population": 4, "seed": 3, "options": SHORT}).json()
+    estimate = api.post("api/campaign-estimate", json={"algorithms": ["mpso", "pso"], "runs": 2, "iterations": 80,
+                                                          "population": 6, "seed": 3, "options": SHORT}).json()
     page.wait_for_function("(n) => document.querySelector('#cf-estimate-text').dataset.seconds !== undefined"
                            " && document.querySelector('#cf-estimate-text').textContent.includes(n)",
                            arg=f"{estimate['evaluations']:,} simulations")
