@@ -9,6 +9,7 @@ import math
 import sqlite3
 import threading
 
+import numpy as np
 import pytest
 
 from backend.db import ACTIVE_STATUSES, SCHEMA_VERSION, STATUSES, TERMINAL_STATUSES, Database, backup_file
@@ -303,3 +304,32 @@ def test_backup_file_copies_what_is_committed_and_counts_the_jobs(db, tmp_path):
     with pytest.raises(sqlite3.OperationalError):  # read-only: a missing source is not created
         backup_file(tmp_path / "absent.sqlite3", tmp_path / "x.sqlite3")
     assert not (tmp_path / "absent.sqlite3").exists()
+
+
+def test_evaluations_are_kept_in_order_replaced_on_resume_and_capped(db):
+    job_id = db.create_job(_request(), 1.0)["id"]
+    other = db.create_job(_request(), 2.0)["id"]
+    empty = db.evaluations(job_id)
+    assert [a.shape for a in empty] == [(0,), (0,), (0, 0)] and empty[2].dtype == np.dtype("<f4")
+    first = np.arange(6, dtype=float).reshape(3, 2) + 0.25
+    assert db.add_evaluations(job_id, 1, first, np.array([3.0, 1.0, 2.0])) == 3
+    assert db.add_evaluations(job_id, 2, first + 10, np.array([0.5, 0.7, 0.9])) == 3
+    assert db.add_evaluations(other, 1, first[:1] * 0, np.array([9.0])) == 1
+    iterations, costs, params = db.evaluations(job_id)
+    assert iterations.tolist() == [1, 1, 1, 2, 2, 2] and costs.tolist() == [3.0, 1.0, 2.0, 0.5, 0.7, 0.9]
+    assert params.dtype == np.dtype("<f4") and params.shape == (6, 2)
+    assert params.tolist() == np.vstack([first, first + 10]).astype(np.float32).tolist()
+    assert db.evaluations(job_id, limit=2)[1].tolist() == [3.0, 1.0]
+    # a resumed run re-reports iteration 2: its rows are replaced, not added
+    assert db.add_evaluations(job_id, 2, first[:2] + 20, np.array([0.1, 0.2])) == 2
+    iterations, costs, params = db.evaluations(job_id)
+    assert iterations.tolist() == [1, 1, 1, 2, 2] and costs.tolist() == [3.0, 1.0, 2.0, 0.1, 0.2]
+    assert params[-1].tolist() == (first[1] + 20).astype(np.float32).tolist()
+    # the cap keeps the first candidates of the job, then none
+    assert db.add_evaluations(job_id, 3, first, np.array([4.0, 5.0, 6.0]), cap=7) == 2
+    assert db.add_evaluations(job_id, 4, first, np.array([7.0, 8.0, 9.0]), cap=7) == 0
+    assert db.evaluations(job_id)[1].tolist() == [3.0, 1.0, 2.0, 0.1, 0.2, 4.0, 5.0]
+    assert db.evaluations(other)[1].tolist() == [9.0]
+    with db.transaction() as conn:
+        conn.execute("DELETE FROM jobs WHERE id = ?", (job_id,))
+    assert db.evaluations(job_id)[0].size == 0 and db.evaluations(other)[0].size == 1
