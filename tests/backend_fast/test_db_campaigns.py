@@ -3,6 +3,7 @@ the checks, and pruning that never deletes a campaign's jobs."""
 
 from __future__ import annotations
 
+import json
 import sqlite3
 
 import pytest
@@ -66,3 +67,29 @@ def test_prune_keeps_the_jobs_of_campaigns(db):
     assert db.prune(before=100.0) == 1
     assert db.get_job(plain_job) is None and db.get_job(run_job) is not None
     assert len(db.campaign_runs(campaign["id"])) == 1
+
+
+def test_a_campaign_keeps_its_config_and_job_requests_as_json_and_refuses_nan(db):
+    requests = {"pso": {"algorithm": "pso", "population": 6}, "mpso": {"algorithm": "mpso"}}
+    row = db.create_campaign(CONFIG, requests, 4, 10.0)
+    assert json.loads(row["config"]) == CONFIG and json.loads(row["job_requests"]) == requests
+    assert row["label"] is None and row["created_at"] == 10.0
+    again = db.get_campaign(row["id"])
+    assert json.loads(again["config"]) == CONFIG and json.loads(again["job_requests"]) == requests
+    assert db.get_campaign(row["id"] + 1) is None
+    for config, job_requests in ((CONFIG | {"x": float("nan")}, requests), (CONFIG, {"pso": {"w0": float("inf")}})):
+        with pytest.raises(ValueError, match="not JSON compliant"):
+            db.create_campaign(config, job_requests, 4, 11.0)
+    assert db.list_campaigns()[1] == 1
+
+
+def test_campaigns_are_listed_newest_first_fifty_a_page_and_found_by_status(db):
+    ids = [db.create_campaign(CONFIG, {}, 4, float(i))["id"] for i in range(52)]
+    rows, total = db.list_campaigns()
+    assert total == 52 and len(rows) == 50 and rows[0]["id"] == ids[-1]
+    assert [r["id"] for r in db.list_campaigns(offset=50)[0]] == [ids[1], ids[0]]
+    with db.transaction() as conn:
+        conn.execute("UPDATE campaigns SET status = 'completed' WHERE id = ?", (ids[0],))
+        conn.execute("UPDATE campaigns SET status = 'cancelled' WHERE id = ?", (ids[1],))
+    assert [r["id"] for r in db.campaigns_with_status("completed", "cancelled")] == [ids[0], ids[1]]
+    assert [r["id"] for r in db.campaigns_with_status("cancelled")] == [ids[1]]
