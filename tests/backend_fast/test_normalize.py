@@ -250,9 +250,9 @@ def test_a_jobs_simulation_keeps_the_jobs_profile_unless_another_is_given():
 
 
 def test_a_sampled_loop_counts_its_plant_substeps_as_integration_steps():
-    continuous = options_for_profile("paper", {"t_final": 2.0})
+    continuous = options_for_profile("paper", {"t_final": 2.0, "plant_substeps": 3})  # substeps unused
     sampled = options_for_profile("rig", {"t_final": 2.0, "plant_substeps": 3})
-    assert integration_steps(continuous) == continuous.n_steps
+    assert not continuous.sampled and integration_steps(continuous) == continuous.n_steps == 2000
     assert integration_steps(sampled) == sampled.n_steps * 3 and sampled.n_steps == 2000
 
 
