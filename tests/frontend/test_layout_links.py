@@ -377,9 +377,11 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
         names = [pg.evaluate("sessionStorage.getItem('helitune.viewerTab')") for pg in pages]
         assert names[0] != names[1]
         assert f"replaced the run {names[0]} loaded at" in second.inner_text("#viewer-status")
-        # the first browser is told, within its next status check
+        # the first browser is told, within its next status check (every 3 s; brought to the front so
+        # Chromium does not throttle the timers of a page in the background)
+        first.bring_to_front()
         first.wait_for_function("() => document.querySelector('#viewer-status').textContent.includes('Another browser replaced')",
-                                timeout=15_000)
+                                timeout=30_000)
         assert f"loaded by {names[1]}" in first.inner_text("#viewer-status")
     finally:
         for context in contexts:
