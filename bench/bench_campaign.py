@@ -53,12 +53,40 @@ def dask_slice(workers: int, config: CampaignConfig, folder: Path) -> tuple[floa
     import distributed
 
     # one numba thread per worker (NUMBA_NUM_THREADS caps heli_core's core share): a lone worker
-    # would otherwise evaluate on every core and there would be nothing to scale
-    with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"}) as cluster, \
+    # would otherwise evaluate on every core and there would be nothing to scale. The cluster's
+    # `env` alone is not enough: a spawned worker first re-imports this script (multiprocessing's
+    # spawn runs the main module's imports), which imports numba before the nanny applies `env`,
+    # so the variable must already be in the environment the worker is spawned with.
+    with one_numba_thread_in_spawned_workers(), \
+            distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                     dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"}) as cluster, \
             distributed.Client(cluster, set_as_default=False) as client, DaskExecutor(client) as executor:
+        threads = set(client.run(_numba_threads).values())
+        if threads != {1}:
+            raise SystemExit(f"Dask workers have {threads} numba threads, not 1: the scaling would not be one core each")
         warm_up(executor, folder / "warm")
         return timed_slice(executor, config, folder / "slice")
+
+
+@contextlib.contextmanager
+def one_numba_thread_in_spawned_workers():
+    """NUMBA_NUM_THREADS=1 in this process's environment while the cluster spawns its workers
+    (this process's numba, already imported, keeps its threads)."""
+    before = os.environ.get("NUMBA_NUM_THREADS")
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("NUMBA_NUM_THREADS", None)
+        else:
+            os.environ["NUMBA_NUM_THREADS"] = before
+
+
+def _numba_threads() -> int:
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)
 
 
 def dask_scaling(args: argparse.Namespace, config: CampaignConfig, iterations: int, total: int) -> None:

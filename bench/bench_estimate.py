@@ -5,7 +5,7 @@ Rounds alternate so both see the machine's other load. Also prints the estimate 
 paper-size campaign (8 x 25 x 500 x 30) for docs/BENCHMARKS.md.
 
     .venv/bin/python bench/bench_estimate.py [--algorithms mpso,pso] [--runs 2] [--iterations 10]
-        [--population 30] [--workers 2] [--rounds 2] [--probe-seconds 2]
+        [--population 30] [--workers 2] [--rounds 2] [--probe-seconds 2] [--profile rig]
 
 Prints figures; it is not a test.
 """
@@ -35,16 +35,17 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--probe-seconds", type=float, default=2.0)
+    parser.add_argument("--profile", default="paper", help="model profile of every campaign (paper, rig)")
     args = parser.parse_args()
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     ratios = []
     with LocalProcessExecutor(args.workers) as executor, tempfile.TemporaryDirectory() as tmp:
         warm = CampaignConfig(runs=1, iterations=1, population=8, seed=99, algorithms=args.algorithms,
-                              options={"t_final": 0.5})
+                              profile=args.profile, options={"t_final": 0.5})
         run_campaign(warm, Path(tmp) / "warm", executor, log=lambda line: None)
         for r in range(args.rounds):
             config = CampaignConfig(runs=args.runs, iterations=args.iterations, population=args.population,
-                                    algorithms=args.algorithms, seed=r)
+                                    algorithms=args.algorithms, seed=r, profile=args.profile)
             estimate = estimate_campaign(config, workers=args.workers, probe_seconds=args.probe_seconds)
             started = time.perf_counter()
             outcome = run_campaign(config, Path(tmp) / f"round{r}", executor, log=lambda line: None,
@@ -57,8 +58,9 @@ def main() -> None:
                   f"{1e3 * estimate.seconds_per_evaluation:.1f} ms, probe {estimate.probe_seconds:.1f} s), "
                   f"actual {wall:.1f} s: actual / estimate = {wall / estimate.seconds:.2f}")
     print(f"actual / estimate over {len(ratios)} rounds: {min(ratios):.2f} .. {max(ratios):.2f}")
-    paper = estimate_campaign(CampaignConfig(), workers=args.workers, probe_seconds=args.probe_seconds)
-    print(f"paper-size campaign (8 x 25 x 500 x 30) on {args.workers} workers: {format_duration(paper.seconds)} "
+    paper = estimate_campaign(CampaignConfig(profile=args.profile), workers=args.workers, probe_seconds=args.probe_seconds)
+    print(f"paper-size campaign (8 x 25 x 500 x 30, profile {args.profile}) on {args.workers} workers: "
+          f"{format_duration(paper.seconds)} "
           f"({paper.seconds_per_evaluation * 1e3:.1f} ms per simulation)")
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
