@@ -328,9 +328,14 @@ def test_no_glyph_needs_a_font_the_page_does_not_ship(page, finished):
         assert not NEEDS_A_FONT.findall(text), f"{tab}: {sorted(set(NEEDS_A_FONT.findall(text)))}"
 
 
-def test_axe_finds_no_serious_violation_on_any_tab(page, finished):
+@pytest.mark.parametrize("theme", ["light", "dark"])
+def test_axe_finds_no_serious_violation_on_any_tab(page, finished, theme):
+    """Both themes: a contrast that holds on white can fail on the dark background."""
     assert AXE.exists(), f"{AXE} is missing: run `make setup` (npm ci in tests/frontend/axe)"
     open_dashboard(page)
+    if page.get_attribute("html", "data-theme") != theme:
+        page.click("#theme-toggle")
+    assert page.get_attribute("html", "data-theme") == theme
     page.check(f"#show-job-{finished[0]['id']}")
     for tab in ("optimize", "tune", "compare", "viewer"):
         page.click(f"#tab-{tab}")
@@ -343,7 +348,7 @@ def test_axe_finds_no_serious_violation_on_any_tab(page, finished):
             return r.violations.filter(v => v.impact === 'serious' || v.impact === 'critical')
               .map(v => `${v.id} (${v.impact}): ${v.nodes.slice(0, 3).map(n => n.target.join(' ')).join(', ')}`);
         }""")
-        assert not result, f"{tab}: " + "; ".join(result)
+        assert not result, f"{theme} theme, {tab}: " + "; ".join(result)
 
 
 def test_static_files_are_gzipped_and_plotly_is_cached(api):

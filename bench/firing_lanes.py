@@ -1,0 +1,113 @@
+"""The firing strengths (kernel eq. 14, 7 rules) of a population lane by lane against the
+scalar loop: bench/bench_kernel_variants.py's ground for a population-vectorized kernel.
+
+Lane by lane: each quantity is an array over the candidates and every loop runs over them (a
+run-time count, so LLVM's loop vectorizer takes it), with a polynomial exp made of arithmetic
+only; the scalar loop is the kernel's (libm's exp, one candidate at a time)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+LANES = 32
+CUTOFF = -40.0
+
+
+@intrinsic
+def _float_from_bits(typingctx, bits):
+    if not isinstance(bits, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+@njit(error_model="numpy", inline="always", fastmath={"contract"})
+def _exp(x: float) -> float:
+    kf = (x * 1.4426950408889634 + 6755399441055744.0) - 6755399441055744.0
+    r = (x - kf * 0.6931471803691238) - kf * 1.9082149292705877e-10
+    p = 1.0 / 6227020800.0
+    for c in (1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0,
+              1.0 / 5040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0):
+        p = p * r + c
+    return p * _float_from_bits((np.int64(kf) + 1023) << 52)
+
+
+@njit(error_model="numpy", fastmath={"contract"})
+def firing_lanes(x1, x2, c, d, phi, zmax, total, reps):
+    n = x1.shape[0]
+    for _ in range(reps):
+        for j in range(n):
+            zmax[j] = -np.inf
+            total[j] = 0.0
+        for i in range(7):
+            ci, di, pi = c[i], d[i], phi[i]
+            for j in range(n):
+                z = x1[j] * ci[j] + x2[j] * di[j] - 0.5 * (ci[j] * ci[j] + di[j] * di[j])
+                pi[j] = z
+                zmax[j] = z if z > zmax[j] else zmax[j]
+        for i in range(7):
+            pi = phi[i]
+            for j in range(n):
+                gap = pi[j] - zmax[j]
+                p = _exp(gap if gap > CUTOFF else CUTOFF)
+                p = p if gap > CUTOFF else 0.0
+                pi[j] = p
+                total[j] += p
+        for i in range(7):
+            pi = phi[i]
+            for j in range(n):
+                pi[j] /= total[j]
+        x1[0] += 1e-12
+    return phi
+
+
+@njit(error_model="numpy")
+def firing_scalar(x1, x2, c, d, phi, reps):
+    n = x1.shape[0]
+    for _ in range(reps):
+        for j in range(n):
+            zmax = -np.inf
+            for i in range(7):
+                z = x1[j] * c[i, j] + x2[j] * d[i, j] - 0.5 * (c[i, j] * c[i, j] + d[i, j] * d[i, j])
+                phi[i, j] = z
+                if z > zmax:
+                    zmax = z
+            total = 0.0
+            for i in range(7):
+                gap = phi[i, j] - zmax
+                p = math.exp(gap) if gap > CUTOFF else 0.0
+                phi[i, j] = p
+                total += p
+            inv = 1.0 / total
+            for i in range(7):
+                phi[i, j] *= inv
+        x1[0] += 1e-12
+    return phi
+
+
+def compare(reps: int = 100_000) -> tuple[float, float, float]:
+    """(scalar ns, lanes ns) per candidate's firing, and the largest difference of the strengths."""
+    rng = np.random.default_rng(0)
+    x1, x2 = rng.normal(0, 1, LANES), rng.normal(0, 1, LANES)
+    c = np.sort(rng.normal(0, 2, (7, LANES)), axis=0)
+    d = np.sort(rng.normal(0, 2, (7, LANES)), axis=0)
+    a = firing_scalar(x1.copy(), x2.copy(), c, d, np.empty((7, LANES)), 1)
+    b = firing_lanes(x1.copy(), x2.copy(), c, d, np.empty((7, LANES)), np.empty(LANES), np.empty(LANES), 1)
+    times = []
+    for fn, extra in ((firing_scalar, ()), (firing_lanes, (np.empty(LANES), np.empty(LANES)))):
+        best = math.inf
+        for _ in range(3):
+            t0 = time.thread_time()
+            fn(x1, x2, c, d, np.empty((7, LANES)), *extra, reps)
+            best = min(best, time.thread_time() - t0)
+        times.append(best / reps / LANES * 1e9)
+    return times[0], times[1], float(np.max(np.abs(a - b)))
