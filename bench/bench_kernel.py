@@ -103,7 +103,11 @@ def load_kernel_of(revision: str):
     repo = Path(__file__).resolve().parents[1]
     source = subprocess.run(["git", "-C", str(repo), "show", f"{revision}:heli_core/kernel.py"], check=True,
                             capture_output=True, text=True).stdout.replace("cache=True", "cache=False")
-    path = Path(tempfile.mkdtemp()) / f"kernel_{revision}.py"
+    return module_from_source(source, Path(tempfile.mkdtemp()) / f"kernel_{revision}.py")
+
+
+def module_from_source(source: str, path: Path):
+    """`source` written to `path` and imported as a module named after it."""
     path.write_text(source)
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)

@@ -19,7 +19,6 @@ Prints figures; it is not a test.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import sys
 import tempfile
@@ -33,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_kernel import module_from_source  # noqa: E402
 from heli_core import kernel as current  # noqa: E402
 from heli_core.decision import get_preset  # noqa: E402
 from heli_core.options import options_for_profile  # noqa: E402
@@ -83,13 +83,7 @@ def load_variant(name: str, substitutions: list[tuple[str, str]], folder: Path):
             raise SystemExit(f"variant {name!r}: the kernel no longer contains {old[:60]!r}")
         source = source.replace(old, new)
     stem = "kernel_variant_" + "".join(ch if ch.isalnum() else "_" for ch in name)[:40]
-    path = folder / f"{stem}.py"
-    path.write_text(source)
-    spec = importlib.util.spec_from_file_location(stem, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[stem] = module
-    spec.loader.exec_module(module)
-    return module
+    return module_from_source(source, folder / f"{stem}.py")
 
 
 def cpu_best(fn, repeats: int) -> float:

@@ -222,25 +222,32 @@ def plant_accelerations(eps: float, theta: float, u1: float, u2: float, plant: n
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def reference(t: float, opt: np.ndarray) -> tuple[float, float, float, float]:
+    """Eq. 20 and its derivative at t: roll reference and rate, yaw reference and rate [rad, rad/s]."""
+    rate = opt[OPT_REF_RATE]
+    s_ref = 1.0 / (1.0 + math.exp(-rate * (t + opt[OPT_REF_SHIFT])))
+    ds_ref = rate * s_ref * (1.0 - s_ref)
+    return (opt[OPT_REF_AMP_ROLL] * s_ref, opt[OPT_REF_AMP_ROLL] * ds_ref,
+            opt[OPT_REF_AMP_YAW] * s_ref, opt[OPT_REF_AMP_YAW] * ds_ref)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def step_disturbances(t: float, dist_start: np.ndarray, dist_mag: np.ndarray) -> tuple[float, float, float]:
+    """The scenario's step disturbances (roll, pitch, yaw) acting at time t, whichever channel."""
+    return (dist_mag[0] if t >= dist_start[0] else 0.0, dist_mag[1] if t >= dist_start[1] else 0.0,
+            dist_mag[2] if t >= dist_start[2] else 0.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
                     opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray, dy: np.ndarray,
                     sig: np.ndarray, phi: np.ndarray) -> None:
     """State derivative dy and the signals sig at (t, y)."""
-    # reference eq. 20 and its derivative
-    rate = opt[OPT_REF_RATE]
-    s_ref = 1.0 / (1.0 + math.exp(-rate * (t + opt[OPT_REF_SHIFT])))
-    ds_ref = rate * s_ref * (1.0 - s_ref)
-    r_eps = opt[OPT_REF_AMP_ROLL] * s_ref
-    dr_eps = opt[OPT_REF_AMP_ROLL] * ds_ref
-    r_psi = opt[OPT_REF_AMP_YAW] * s_ref
-    dr_psi = opt[OPT_REF_AMP_YAW] * ds_ref
-
+    r_eps, dr_eps, r_psi, dr_psi = reference(t, opt)
     eps = y[Y_EPS]
     theta = y[Y_THETA]
     psi = y[Y_PSI]
-    d_roll = dist_mag[0] if t >= dist_start[0] else 0.0
-    d_pitch = dist_mag[1] if t >= dist_start[1] else 0.0
-    d_yaw = dist_mag[2] if t >= dist_start[2] else 0.0
+    d_roll, d_pitch, d_yaw = step_disturbances(t, dist_start, dist_mag)
     if opt[OPT_DIST_ANGLE] > 0.5:
         eps_m = eps + d_roll
         theta_m = theta + d_pitch
@@ -390,8 +397,7 @@ def _torques(t: float, opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.nda
     """[N m] the step disturbances acting as torques at time t (none on the angle channel)."""
     if opt[OPT_DIST_ANGLE] > 0.5:
         return 0.0, 0.0, 0.0
-    return (dist_mag[0] if t >= dist_start[0] else 0.0, dist_mag[1] if t >= dist_start[1] else 0.0,
-            dist_mag[2] if t >= dist_start[2] else 0.0)
+    return step_disturbances(t, dist_start, dist_mag)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

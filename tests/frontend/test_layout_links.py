@@ -328,11 +328,22 @@ def test_no_glyph_needs_a_font_the_page_does_not_ship(page, finished):
         assert not NEEDS_A_FONT.findall(text), f"{tab}: {sorted(set(NEEDS_A_FONT.findall(text)))}"
 
 
+@pytest.fixture(scope="module")
+def cancelled(api):
+    """A cancelled job, so that the jobs table shows that status's colour too."""
+    job = create_job(api, iterations=400, population=8, label="layout cancelled")
+    assert api.delete(f"api/jobs/{job['id']}").status_code == 200
+    return wait_job(api, job["id"])
+
+
 @pytest.mark.parametrize("theme", ["light", "dark"])
-def test_axe_finds_no_serious_violation_on_any_tab(page, finished, theme):
-    """Both themes: a contrast that holds on white can fail on the dark background."""
+def test_axe_finds_no_serious_violation_on_any_tab(page, finished, cancelled, theme):
+    """Both themes, with completed and cancelled jobs listed: a contrast that holds on white can
+    fail on the dark background (the cancelled status's grey did)."""
     assert AXE.exists(), f"{AXE} is missing: run `make setup` (npm ci in tests/frontend/axe)"
+    assert cancelled["status"] == "cancelled"
     open_dashboard(page)
+    page.wait_for_selector(".status-cancelled")
     if page.get_attribute("html", "data-theme") != theme:
         page.click("#theme-toggle")
     assert page.get_attribute("html", "data-theme") == theme
