@@ -63,6 +63,8 @@ VARIANTS = {
          "    c[C_CE + 3] = 0.0\n    c[C_CDE + 3] = 0.0\n    for i in range(N_RULES):\n"
          "        c[C_Q + i] = 0.5 * (c[C_CE + i] ** 2 + c[C_CDE + i] ** 2)\n    return c"),
         ("z = x1 * c + x2 * d - 0.5 * (c * c + d * d)", "z = x1 * c + x2 * d - coef[C_Q + i]")],
+    "libm's exp called directly (no wrapper, no PLT)": [
+        ("@snippet", "libm_exp.py"), (LIBM_EXP, "p = libm_exp(gap) if gap > FIRING_CUTOFF else 0.0")],
     "scalar polynomial exp (degree-13 Horner)": [
         ("@snippet", "poly_exp.py"), (LIBM_EXP, "p = poly_exp(gap) if gap > FIRING_CUTOFF else 0.0")],
     "firing on one 8-lane vector (AVX-512 IR, Estrin exp)": [
@@ -98,12 +100,14 @@ def cpu_best(fn, repeats: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--only", default="", help="run only the variants whose name contains this")
     args = parser.parse_args()
     numba.set_num_threads(1)
     cases = {"rig": ("rig_mpso", options_for_profile("rig")), "paper": ("paper_mpso", options_for_profile("paper"))}
     print(f"one core, CPU time of this thread, best of {args.repeats} alternated; load average {os.getloadavg()[0]:.1f}")
     with tempfile.TemporaryDirectory() as tmp:
-        for vname, subs in VARIANTS.items():
+        for vname in [v for v in VARIANTS if not args.only or args.only in v]:
+            subs = VARIANTS[vname]
             module = load_variant(vname, subs, Path(tmp))
             for profile, (preset, options) in cases.items():
                 p = pack("nominal", options)
@@ -119,7 +123,8 @@ def main() -> None:
                         else "ran the whole simulation")
                 print(f"{vname:55s} {profile:5s}: now {t_old * 1e3:6.2f} ms, variant {t_new * 1e3:6.2f} ms, "
                       f"{t_old / t_new:4.2f}x; cost {base:.6g} -> {cost:.6g} ({note})", flush=True)
-    firing_lanes_figures()
+    if not args.only:
+        firing_lanes_figures()
     print(f"load average {os.getloadavg()[0]:.1f}")
 
 
