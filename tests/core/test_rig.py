@@ -181,3 +181,20 @@ def test_the_step_check_of_a_sampled_loop_doubles_the_plant_substeps():
     plain = simulate(x, "nominal", RIG, max_points=2).rmse
     finer = simulate(x, "nominal", RIG.refined(), max_points=2).rmse
     assert checked == max(plain, finer)
+
+
+def _roll_step_at(start: float) -> Scenario:
+    return Scenario(f"roll_step_{start}", "", "", disturbances=(Disturbance("roll", start, -0.2),))
+
+
+def test_a_torque_step_acts_over_a_plant_substep_when_it_starts_before_the_substeps_midpoint():
+    """The sampled plant holds each substep's torque at the substep's midpoint (kernel
+    _plant_rk4_step): a step starting 0.4 ms into a 1 ms substep acts over all of it, one starting
+    0.6 ms in only from the next substep, and any start before the midpoint is the same run."""
+    options = options_for_profile("rig", {"t_final": 2.0})
+    assert options.sampled and options.plant_substeps == 1 and options.disturbance_channel == "torque"
+    early, before_mid, after_mid = (simulate("rig_mpso", _roll_step_at(s), options, max_points=2)
+                                    for s in (1.0001, 1.0004, 1.0006))
+    assert (early.rmse, early.iacs) == (before_mid.rmse, before_mid.iacs)
+    assert before_mid.rmse != after_mid.rmse
+    assert abs(before_mid.rmse - after_mid.rmse) < 1e-3  # one substep apart, not another run
