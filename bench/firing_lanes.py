@@ -3,7 +3,7 @@ scalar loop: bench/bench_kernel_variants.py's ground for a population-vectorized
 
 Lane by lane: each quantity is an array over the candidates and every loop runs over them (a
 run-time count, so LLVM's loop vectorizer takes it), with a polynomial exp made of arithmetic
-only; the scalar loop is the kernel's (libm's exp, one candidate at a time)."""
+only; the scalar loop is the kernel's own fuzzy_firing (libm's exp, one candidate at a time)."""
 
 from __future__ import annotations
 
@@ -15,8 +15,9 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from heli_core.kernel import C_CDE, C_CE, COEF_FUZZY_SIZE, FIRING_CUTOFF as CUTOFF, N_RULES, fuzzy_firing
+
 LANES = 32
-CUTOFF = -40.0
 
 
 @intrinsic
@@ -71,27 +72,26 @@ def firing_lanes(x1, x2, c, d, phi, zmax, total, reps):
 
 
 @njit(error_model="numpy")
-def firing_scalar(x1, x2, c, d, phi, reps):
+def firing_scalar(x1, x2, coefs, phi, reps):
+    """The kernel's own fuzzy_firing, one candidate at a time (coefs: one kernel coefficient
+    vector per candidate, phi: (7, candidates))."""
     n = x1.shape[0]
+    one = np.empty(N_RULES)
     for _ in range(reps):
         for j in range(n):
-            zmax = -np.inf
-            for i in range(7):
-                z = x1[j] * c[i, j] + x2[j] * d[i, j] - 0.5 * (c[i, j] * c[i, j] + d[i, j] * d[i, j])
-                phi[i, j] = z
-                if z > zmax:
-                    zmax = z
-            total = 0.0
-            for i in range(7):
-                gap = phi[i, j] - zmax
-                p = math.exp(gap) if gap > CUTOFF else 0.0
-                phi[i, j] = p
-                total += p
-            inv = 1.0 / total
-            for i in range(7):
-                phi[i, j] *= inv
+            fuzzy_firing(x1[j], x2[j], coefs[j], one)
+            for i in range(N_RULES):
+                phi[i, j] = one[i]
         x1[0] += 1e-12
     return phi
+
+
+def kernel_coefs(c: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(candidates, COEF_FUZZY_SIZE) kernel coefficient vectors carrying the centres c, d (7, candidates)."""
+    coefs = np.zeros((c.shape[1], COEF_FUZZY_SIZE))
+    coefs[:, C_CE:C_CE + N_RULES] = c.T
+    coefs[:, C_CDE:C_CDE + N_RULES] = d.T
+    return coefs
 
 
 def compare(reps: int = 100_000) -> tuple[float, float, float]:
@@ -100,14 +100,17 @@ def compare(reps: int = 100_000) -> tuple[float, float, float]:
     x1, x2 = rng.normal(0, 1, LANES), rng.normal(0, 1, LANES)
     c = np.sort(rng.normal(0, 2, (7, LANES)), axis=0)
     d = np.sort(rng.normal(0, 2, (7, LANES)), axis=0)
-    a = firing_scalar(x1.copy(), x2.copy(), c, d, np.empty((7, LANES)), 1)
+    coefs = kernel_coefs(c, d)
+    a = firing_scalar(x1.copy(), x2.copy(), coefs, np.empty((7, LANES)), 1)
     b = firing_lanes(x1.copy(), x2.copy(), c, d, np.empty((7, LANES)), np.empty(LANES), np.empty(LANES), 1)
     times = []
-    for fn, extra in ((firing_scalar, ()), (firing_lanes, (np.empty(LANES), np.empty(LANES)))):
+    runs = ((firing_scalar, (coefs, np.empty((7, LANES)))),
+            (firing_lanes, (c, d, np.empty((7, LANES)), np.empty(LANES), np.empty(LANES))))
+    for fn, extra in runs:
         best = math.inf
         for _ in range(3):
             t0 = time.thread_time()
-            fn(x1, x2, c, d, np.empty((7, LANES)), *extra, reps)
+            fn(x1, x2, *extra, reps)
             best = min(best, time.thread_time() - t0)
         times.append(best / reps / LANES * 1e9)
     return times[0], times[1], float(np.max(np.abs(a - b)))
