@@ -255,6 +255,10 @@ class LocalExecutor(Executor):
 
     # -- internals ----------------------------------------------------------------------
 
+    def _publish_busy(self, extra: int = 0) -> None:
+        """The workers with a job (plus ``extra`` about to get one), for core_share in the workers."""
+        self._busy_workers.value = sum(w.job_id is not None for w in self._workers) + extra
+
     def _spawn(self) -> _Worker:
         parent, child = self._ctx.Pipe()
         process = self._ctx.Process(target=worker_main,
@@ -306,7 +310,7 @@ class LocalExecutor(Executor):
                         self._bury(worker, events)
                 self._enforce_cancel_grace()
                 self._dispatch(events)
-                self._busy_workers.value = sum(w.job_id is not None for w in self._workers)
+                self._publish_busy()
             if events:
                 try:
                     self._sink(events)
@@ -376,7 +380,7 @@ class LocalExecutor(Executor):
             if worker.ready and worker.job_id is None and worker.process.is_alive():
                 spec = self._pending.popleft()
                 # counted busy before it hears of the job, so its first iteration gets its share
-                self._busy_workers.value = sum(w.job_id is not None for w in self._workers) + 1
+                self._publish_busy(extra=1)
                 if not self._send(worker, ("run", spec)):
                     self._pending.appendleft(spec)
                     continue
