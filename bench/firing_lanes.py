@@ -11,24 +11,11 @@ import math
 import time
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
-from heli_core.kernel import C_CDE, C_CE, COEF_FUZZY_SIZE, FIRING_CUTOFF as CUTOFF, N_RULES, fuzzy_firing
+from heli_core.kernel import C_CDE, C_CE, COEF_FUZZY_SIZE, FIRING_CUTOFF as CUTOFF, N_RULES, _float_from_bits, fuzzy_firing
 
 LANES = 32
-
-
-@intrinsic
-def _float_from_bits(typingctx, bits):
-    if not isinstance(bits, types.Integer):
-        return None
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.DoubleType())
-
-    return types.float64(types.int64), codegen
 
 
 @njit(error_model="numpy", inline="always", fastmath={"contract"})

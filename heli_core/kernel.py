@@ -3,8 +3,11 @@ adaptive fuzzy controllers eqs. 11-18, or the PID baseline, with RMSE (eq. 19) a
 (eq. 21) accumulated on the fly.
 
 Everything here works on packed float64 arrays so that one compiled function serves the
-recorded run, the cost-only run and the parallel batch. ``simulate.py`` does the packing and
-is the public entry point; nothing outside heli_core should call this module directly.
+recorded run and the cost-only run (run_closed_loop, closed_loop_cost), and a second one, the
+same operations lane by lane, a whole population (population_costs), both on the same
+arithmetic-only exp, sin, cos and atan2 (exp_poly, sin_cos, atan2_right). ``simulate.py`` does
+the packing and is the public entry point; nothing outside heli_core should call this module
+directly.
 
 Layouts (indices are part of this module's contract with simulate.py and reference.py):
 
@@ -24,9 +27,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from llvmlite import ir
 from numba import njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
+
 
 # --- option vector -----------------------------------------------------------------------
 OPT_DT = 0
@@ -121,6 +126,170 @@ def _borrowed(typingctx, arr):
     return arr(arr), codegen
 
 
+# --- exp, sin, cos and atan2 in arithmetic only ------------------------------------------
+# Why our own: libm's functions are calls, and a call inside a loop over a population keeps LLVM
+# from vectorizing that loop. These are branch-free (selects, no tables, no integer conversion of
+# a value that may be NaN), so the population kernel (population_costs) vectorizes them, and the
+# scalar closed loop calls the very same arithmetic, so a candidate's cost is bit-for-bit the same
+# whichever computes it. Within 2 ulps of libm's over the ranges the closed loop uses
+# (tests/core/test_kernel_math.py); the coefficients are fdlibm's (sin, cos, atan) and a Taylor
+# series (exp). docs/MODEL.md, "Numerics". They live in this file, not a module of their own,
+# because numba's disk cache is keyed on a function's own file (docs/MODEL.md, "one kernel file").
+
+_ROUND = 6755399441055744.0  # 1.5 * 2**52: x + _ROUND - _ROUND rounds x to an integer (|x| < 2**51)
+_LN2_HI = 0.6931471803691238
+_LN2_LO = 1.9082149292705877e-10
+_INV_LN2 = 1.4426950408889634
+EXP_MIN = -700.0  # exp_poly's argument is raised to this (2**-1010: still a normal number)
+EXP_MAX = 700.0
+
+_INV_PIO2 = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e+00  # first 33 bits of pi/2: k * _PIO2_1 is exact for |k| < 2**20
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624871116645580e-21
+TRIG_RANGE = 1.0e6  # [rad] beyond this sin_cos's argument reduction loses accuracy
+
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+_AT = (3.33333333333329318027e-01, -1.99999999998764832476e-01, 1.42857142725034663711e-01,
+       -1.11111104054623557880e-01, 9.09088713343650656196e-02, -7.69187620504482999495e-02,
+       6.66107313738753120669e-02, -5.83357013379057348645e-02, 4.97687799461593236017e-02,
+       -3.65315727442169155270e-02, 1.62858201153657823623e-02)
+_ATAN_HALF_HI, _ATAN_HALF_LO = 4.63647609000806093515e-01, 2.26987774529616870924e-17
+_ATAN_ONE_HI, _ATAN_ONE_LO = 7.85398163397448278999e-01, 3.06161699786838301793e-17
+_ATAN_3HALF_HI, _ATAN_3HALF_LO = 9.82793723247329054082e-01, 1.39033110312309984516e-17
+_PIO2_HI, _PIO2_LO = 1.57079632679489655800e+00, 6.12323399573676603587e-17
+
+
+@intrinsic
+def _float_from_bits(typingctx, bits):
+    """The float64 whose bit pattern is the int64 ``bits``."""
+    if not isinstance(bits, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def exp_poly(x: float) -> float:
+    """e**x for x in [EXP_MIN, EXP_MAX] (the argument is clamped there; NaN gives NaN):
+    x = k ln2 + r with |r| <= ln2 / 2 (Cody-Waite), e**r by its Taylor series to r**13,
+    then scaled by 2**k built from its bits."""
+    x = EXP_MIN if x < EXP_MIN else x
+    x = EXP_MAX if x > EXP_MAX else x
+    finite = x == x
+    xs = x if finite else 0.0  # the integer conversion below must never see a NaN
+    k = (xs * _INV_LN2 + _ROUND) - _ROUND
+    r = (xs - k * _LN2_HI) - k * _LN2_LO
+    p = 1.0 / 6227020800.0
+    p = p * r + 1.0 / 479001600.0
+    p = p * r + 1.0 / 39916800.0
+    p = p * r + 1.0 / 3628800.0
+    p = p * r + 1.0 / 362880.0
+    p = p * r + 1.0 / 40320.0
+    p = p * r + 1.0 / 5040.0
+    p = p * r + 1.0 / 720.0
+    p = p * r + 1.0 / 120.0
+    p = p * r + 1.0 / 24.0
+    p = p * r + 1.0 / 6.0
+    p = p * r + 0.5
+    p = p * r + 1.0
+    p = p * r + 1.0
+    value = p * _float_from_bits((np.int64(k) + 1023) << 52)
+    return value if finite else x
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def sin_cos(x: float) -> tuple[float, float]:
+    """(sin x, cos x): x = k pi/2 + r with |r| <= pi/4 (pi/2 in three parts, exact for
+    |x| < TRIG_RANGE), fdlibm's kernels on r, the quadrant k mod 4 chosen by selects.
+    Beyond TRIG_RANGE the result is inaccurate; inf and NaN give inf or NaN."""
+    k = (x * _INV_PIO2 + _ROUND) - _ROUND
+    k = 0.0 if abs(k) > 2.0 ** 50 else k  # inf, or far beyond any angle the loop survives
+    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    v = z * r
+    sr = _S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))
+    s = r + v * (_S1 + z * sr)
+    cr = z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * cr)
+    quadrant = k - 4.0 * np.floor(0.25 * k)  # 0, 1, 2 or 3
+    swap = (quadrant == 1.0) | (quadrant == 3.0)
+    sin_x = c if swap else s
+    cos_x = s if swap else c
+    sin_x = -sin_x if quadrant >= 2.0 else sin_x
+    cos_x = -cos_x if (quadrant == 1.0) | (quadrant == 2.0) else cos_x
+    return sin_x, cos_x
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def cos_poly(x: float) -> float:
+    """cos x (see sin_cos)."""
+    return sin_cos(x)[1]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def atan2_right(y: float, x: float) -> float:
+    """atan2(y, x) for x >= 0 (the right half-plane: the pitch reference's only case), in
+    [-pi/2, pi/2]; atan2(+-0, 0) = +-0. fdlibm's atan on |y| / x, its five ranges picked by
+    selects so that only one division is done."""
+    a = abs(y) / x if y != 0.0 else 0.0
+    # the reduced argument t = (a - c) / (1 + c a), or -1 / a beyond 39/16, and atan(c)
+    big = a >= 2.4375
+    mid_hi = a >= 1.1875
+    mid = a >= 0.6875
+    low = a >= 0.4375
+    num = -1.0 if big else (a - 1.5 if mid_hi else (a - 1.0 if mid else (a - 0.5 if low else a)))
+    den = a if big else (1.0 + 1.5 * a if mid_hi else (1.0 + a if mid else (1.0 + 0.5 * a if low else 1.0)))
+    hi = _PIO2_HI if big else (_ATAN_3HALF_HI if mid_hi else (_ATAN_ONE_HI if mid else (_ATAN_HALF_HI if low else 0.0)))
+    lo = _PIO2_LO if big else (_ATAN_3HALF_LO if mid_hi else (_ATAN_ONE_LO if mid else (_ATAN_HALF_LO if low else 0.0)))
+    t = num / den
+    z = t * t
+    w = z * z
+    s1 = z * (_AT[0] + w * (_AT[2] + w * (_AT[4] + w * (_AT[6] + w * (_AT[8] + w * _AT[10])))))
+    s2 = w * (_AT[1] + w * (_AT[3] + w * (_AT[5] + w * (_AT[7] + w * _AT[9]))))
+    angle = hi - ((t * (s1 + s2) - lo) - t)
+    angle = angle if y != 0.0 else 0.0
+    return math.copysign(angle, y)
+
+
+# Called, not inlined, by the scalar kernel: the same arithmetic, compiled once
+# each instead of at every call site of the inlined closed loop (which took the kernel's cold
+# compile from about 35 s to about 120 s for a 1.1x faster single simulation).
+
+
+@njit(cache=True, error_model="numpy")
+def exp_call(x: float) -> float:
+    """exp_poly, as a function call."""
+    return exp_poly(x)
+
+
+@njit(cache=True, error_model="numpy")
+def sin_cos_call(x: float) -> tuple[float, float]:
+    """sin_cos, as a function call."""
+    return sin_cos(x)
+
+
+@njit(cache=True, error_model="numpy")
+def cos_call(x: float) -> float:
+    """cos_poly, as a function call."""
+    return cos_poly(x)
+
+
+@njit(cache=True, error_model="numpy")
+def atan2_right_call(y: float, x: float) -> float:
+    """atan2_right, as a function call."""
+    return atan2_right(y, x)
+
+
 @njit(cache=True, error_model="numpy")
 def lyapunov_p12_p22(kp: float, kd: float, q: float) -> tuple[float, float]:
     """p12, p22 of the solution of A^T P + P A = -q I, A = [[0, 1], [-kp, -kd]] (closed form)."""
@@ -180,7 +349,7 @@ def fuzzy_firing(x1: float, x2: float, coef: np.ndarray, phi: np.ndarray) -> Non
         gap = phi[i] - zmax
         # below FIRING_CUTOFF a rule's share is < 1e-17 of the strongest one's: nothing once
         # normalised in float64, so the exp is skipped.
-        p = math.exp(gap) if gap > FIRING_CUTOFF else 0.0
+        p = exp_call(gap) if gap > FIRING_CUTOFF else 0.0
         phi[i] = p
         total += p
     inv = 1.0 / total
@@ -214,10 +383,17 @@ def plant_accelerations(eps: float, theta: float, u1: float, u2: float, plant: n
                         torque_roll: float, torque_pitch: float, torque_yaw: float) -> tuple[float, float, float]:
     """Eq. 1: angular accelerations [rad/s^2] from the angles [rad], u1 = F_f + F_b and
     u2 = F_f - F_b [N], and external torques [N m]."""
-    cos_eps = math.cos(eps)
-    dd_eps = (plant[0] * cos_eps + plant[1] * math.cos(theta) * u1 + torque_roll) / plant[3]
+    sin_theta, cos_theta = sin_cos_call(theta)
+    return _accelerations(cos_call(eps), sin_theta, cos_theta, u1, u2, plant, torque_roll, torque_pitch, torque_yaw)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accelerations(cos_eps: float, sin_theta: float, cos_theta: float, u1: float, u2: float, plant: np.ndarray,
+                   torque_roll: float, torque_pitch: float, torque_yaw: float) -> tuple[float, float, float]:
+    """Eq. 1 from cos(eps), sin(theta), cos(theta) (plant_accelerations, _accelerations_inline)."""
+    dd_eps = (plant[0] * cos_eps + plant[1] * cos_theta * u1 + torque_roll) / plant[3]
     dd_theta = (plant[2] * u2 + torque_pitch) / plant[4]
-    dd_psi = (plant[1] * cos_eps * math.sin(theta) * u1 + torque_yaw) / plant[5]
+    dd_psi = (plant[1] * cos_eps * sin_theta * u1 + torque_yaw) / plant[5]
     return dd_eps, dd_theta, dd_psi
 
 
@@ -282,10 +458,10 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
         dy[Y_CTRL + 1] = e_psi
 
     # pitch reference eq. 9 on the cos(theta) > 0 branch, limited to +-pitch_limit
-    cos_eps = max(math.cos(eps_m), COS_FLOOR)
+    cos_eps = max(cos_call(eps_m), COS_FLOOR)
     sgn = 1.0 if v1 >= 0.0 else -1.0
     lim = opt[OPT_PITCH_LIMIT]
-    theta_d = math.atan2(sgn * v2, cos_eps * abs(v1))
+    theta_d = atan2_right_call(sgn * v2, cos_eps * abs(v1))
     if theta_d > lim:
         theta_d = lim
     elif theta_d < -lim:
@@ -404,26 +580,48 @@ def _torques(t: float, opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.nda
 def _plant_rk4_step(y: np.ndarray, t: float, h: float, u1: float, u2: float, plant: np.ndarray,
                     opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray) -> None:
     """One classical RK4 step of eq. 1 alone, inputs u1, u2 [N] held (the sampled loop's plant
-    between samples). Written on scalars: the plant's six states stay in registers. The
-    disturbance torques are those at the step's midpoint, constant over the step, so a step
-    that starts on a step boundary (the scenarios' steps start on sample instants) is exact."""
-    e0, de0, th0, dth0, p0, dp0 = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
+    between samples). The disturbance torques are those at the step's midpoint, constant over
+    the step, so a step that starts on a step boundary (the scenarios' steps start on sample
+    instants) is exact."""
+    tr, tp, ty = _torques(t + 0.5 * h, opt, dist_start, dist_mag)
+    (y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]) = _plant_rk4_call(
+        y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI], h, u1, u2, plant, tr, tp, ty)
+
+
+@njit(cache=True, error_model="numpy")
+def _plant_rk4_call(e0: float, de0: float, th0: float, dth0: float, p0: float, dp0: float, h: float, u1: float,
+                    u2: float, plant: np.ndarray, tr: float, tp: float,
+                    ty: float) -> tuple[float, float, float, float, float, float]:
+    """_plant_rk4 as a function call, for the scalar loop (see exp_call)."""
+    return _plant_rk4(e0, de0, th0, dth0, p0, dp0, h, u1, u2, plant, tr, tp, ty)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _plant_rk4(e0: float, de0: float, th0: float, dth0: float, p0: float, dp0: float, h: float, u1: float,
+               u2: float, plant: np.ndarray, tr: float, tp: float, ty: float) -> tuple[float, float, float, float, float, float]:
+    """The RK4 step of _plant_rk4_step on scalars (the plant's six states stay in registers),
+    for the scalar loop and, lane by lane, the population's (_plant_rk4_lanes)."""
     hh = 0.5 * h
-    tr, tp, ty = _torques(t + hh, opt, dist_start, dist_mag)
-    a1e, a1t, a1p = plant_accelerations(e0, th0, u1, u2, plant, tr, tp, ty)
+    a1e, a1t, a1p = _accelerations_inline(e0, th0, u1, u2, plant, tr, tp, ty)
     e2, th2, de2, dth2, dp2 = e0 + hh * de0, th0 + hh * dth0, de0 + hh * a1e, dth0 + hh * a1t, dp0 + hh * a1p
-    a2e, a2t, a2p = plant_accelerations(e2, th2, u1, u2, plant, tr, tp, ty)
+    a2e, a2t, a2p = _accelerations_inline(e2, th2, u1, u2, plant, tr, tp, ty)
     e3, th3, de3, dth3, dp3 = e0 + hh * de2, th0 + hh * dth2, de0 + hh * a2e, dth0 + hh * a2t, dp0 + hh * a2p
-    a3e, a3t, a3p = plant_accelerations(e3, th3, u1, u2, plant, tr, tp, ty)
+    a3e, a3t, a3p = _accelerations_inline(e3, th3, u1, u2, plant, tr, tp, ty)
     e4, th4, de4, dth4, dp4 = e0 + h * de3, th0 + h * dth3, de0 + h * a3e, dth0 + h * a3t, dp0 + h * a3p
-    a4e, a4t, a4p = plant_accelerations(e4, th4, u1, u2, plant, tr, tp, ty)
+    a4e, a4t, a4p = _accelerations_inline(e4, th4, u1, u2, plant, tr, tp, ty)
     w = h / 6.0
-    y[Y_EPS] = e0 + w * (de0 + 2.0 * de2 + 2.0 * de3 + de4)
-    y[Y_DEPS] = de0 + w * (a1e + 2.0 * a2e + 2.0 * a3e + a4e)
-    y[Y_THETA] = th0 + w * (dth0 + 2.0 * dth2 + 2.0 * dth3 + dth4)
-    y[Y_DTHETA] = dth0 + w * (a1t + 2.0 * a2t + 2.0 * a3t + a4t)
-    y[Y_PSI] = p0 + w * (dp0 + 2.0 * dp2 + 2.0 * dp3 + dp4)
-    y[Y_DPSI] = dp0 + w * (a1p + 2.0 * a2p + 2.0 * a3p + a4p)
+    return (e0 + w * (de0 + 2.0 * de2 + 2.0 * de3 + de4), de0 + w * (a1e + 2.0 * a2e + 2.0 * a3e + a4e),
+            th0 + w * (dth0 + 2.0 * dth2 + 2.0 * dth3 + dth4), dth0 + w * (a1t + 2.0 * a2t + 2.0 * a3t + a4t),
+            p0 + w * (dp0 + 2.0 * dp2 + 2.0 * dp3 + dp4), dp0 + w * (a1p + 2.0 * a2p + 2.0 * a3p + a4p))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accelerations_inline(eps: float, theta: float, u1: float, u2: float, plant: np.ndarray, torque_roll: float,
+                          torque_pitch: float, torque_yaw: float) -> tuple[float, float, float]:
+    """plant_accelerations with the functions inlined (the same arithmetic): for the plant RK4,
+    which each loop holds once, unlike the right-hand side the continuous loop inlines four times."""
+    sin_theta, cos_theta = sin_cos(theta)
+    return _accelerations(cos_poly(eps), sin_theta, cos_theta, u1, u2, plant, torque_roll, torque_pitch, torque_yaw)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -579,9 +777,400 @@ def closed_loop_cost(x: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
 @njit(cache=True, parallel=True, error_model="numpy")
 def closed_loop_cost_batch(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                            dist_start: np.ndarray, dist_mag: np.ndarray) -> np.ndarray:
-    """closed_loop_cost of every row of X, rows spread over the cores."""
+    """closed_loop_cost of every row of X, one row at a time, rows spread over the cores: the
+    reference for population_costs, which the service and the CLI use."""
     n = X.shape[0]
     costs = np.empty(n)
     for i in prange(n):
         costs[i] = closed_loop_cost(X[i], plant, eta, opt, dist_start, dist_mag)
+    return costs
+
+
+# --- the population, lane by lane ----------------------------------------------------------
+# Why: one candidate's closed loop is a chain of dependent scalar operations, and timing variants
+# showed nothing left to take out of it (docs/BENCHMARKS.md). A population has no such chain
+# across candidates: here every quantity is a row of an array with one lane per candidate, every
+# loop runs over the lanes, and LLVM vectorizes those loops (the functions above are arithmetic
+# only, so they vectorize too). The operations and their order are those of run_closed_loop,
+# lane by lane, so a candidate's cost is bit-for-bit the one closed_loop_cost gives
+# (tests/core/test_kernel_population.py). A candidate that diverges leaves the lanes at once (its
+# column swapped with the last live one), as the scalar loop stops. Covers the fuzzy controller
+# with the continuous RK4 loop or the sampled loop; the PID and the explicit-Euler loop go
+# through the scalar kernel, row by row.
+
+MAX_LANES = 64  # candidates stepped together by one thread; a larger population is split
+LANE_MULTIPLE = 16  # lanes are padded to a multiple of this: LLVM's vector loop body (4 doubles x
+# 4 interleaved) takes whole multiples of 16 and leaves the rest to a scalar remainder, which
+# with these functions is three times slower per lane (30 lanes: 16 vector, 14 scalar)
+
+# rows of the per-lane signal array
+(L_E_EPS, L_E_THETA, L_E_PSI, L_V1, L_V2, L_U2, L_U1A, L_U2A, L_X1, L_X2, L_S, L_COS, L_SGN, L_EPSM,
+ L_DE_EPS, L_DE_PSI, L_DE_THETA) = range(17)
+N_LSIG = 17
+W_PHI = 0  # rows of fuzzy_costs_lanes's work array: the rules' strengths, their max and sum, the cost's sums
+W_SUMS = W_PHI + N_RULES + 2
+N_WORK = W_SUMS + 2
+FINITE_MAX = 1.7976931348623157e308
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _axis_lanes(n: int, coef: np.ndarray, sig: np.ndarray, gamma_off: int, w_off: int, y: np.ndarray,
+                dy: np.ndarray, phi: np.ndarray, k_role: int, eta: float, out_row: int, k_row: int) -> None:
+    """_fuzzy_axis and fuzzy_firing for every lane: inputs sig[L_X1], sig[L_X2] (scaled
+    and clamped), s = p12 e + p22 de in sig[L_S]; output into sig[out_row], weight rates into dy.
+    A loop over the lanes per rule and stage: LLVM vectorizes these (a single loop over the lanes
+    with the rules inside it does not vectorize, and is twice as slow)."""
+    x1 = sig[L_X1]
+    x2 = sig[L_X2]
+    zmax = phi[N_RULES]
+    total = phi[N_RULES + 1]
+    for j in range(n):
+        zmax[j] = -np.inf
+        total[j] = 0.0
+    for i in range(N_RULES):
+        c = coef[C_CE + i]
+        d = coef[C_CDE + i]
+        p = phi[i]
+        for j in range(n):
+            z = x1[j] * c[j] + x2[j] * d[j] - 0.5 * (c[j] * c[j] + d[j] * d[j])
+            p[j] = z
+            zmax[j] = z if z > zmax[j] else zmax[j]
+    for i in range(N_RULES):
+        p = phi[i]
+        for j in range(n):
+            gap = p[j] - zmax[j]
+            fires = gap > FIRING_CUTOFF
+            e = exp_poly(gap if fires else FIRING_CUTOFF)
+            e = e if fires else 0.0
+            p[j] = e
+            total[j] += e
+    out = sig[out_row]
+    s = sig[L_S]
+    for j in range(n):
+        out[j] = 0.0
+        total[j] = 1.0 / total[j]
+    for i in range(N_RULES):
+        p = phi[i]
+        w = y[w_off + i]
+        dw = dy[w_off + i]
+        g = coef[gamma_off + i]
+        for j in range(n):
+            ph = p[j] * total[j]
+            out[j] += ph * w[j]
+            dw[j] = -g[j] * ph * eta * s[j]
+    kk = coef[k_row]
+    if k_role == 1:
+        for j in range(n):
+            out[j] *= kk[j]
+    elif k_role == 2:
+        for j in range(n):
+            out[j] -= kk[j] * s[j]
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _inputs_lanes(n: int, e: np.ndarray, de: np.ndarray, k: np.ndarray, p12: np.ndarray, p22: np.ndarray,
+                  k_role: int, x1: np.ndarray, x2: np.ndarray, s: np.ndarray) -> None:
+    """One axis's fuzzy inputs (scaled by K for k_role 0, clamped as fuzzy_firing clamps) and
+    its s = p12 e + p22 de, lane by lane."""
+    for j in range(n):
+        if k_role == 0:
+            xa = k[j] * e[j]
+            xb = k[j] * de[j]
+        else:
+            xa = e[j]
+            xb = de[j]
+        x1[j] = min(max(xa, -INPUT_CLAMP), INPUT_CLAMP)
+        x2[j] = min(max(xb, -INPUT_CLAMP), INPUT_CLAMP)
+        s[j] = p12[j] * e[j] + p22[j] * de[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
+               opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray, dy: np.ndarray, sig: np.ndarray,
+               phi: np.ndarray) -> None:
+    """closed_loop_rhs (fuzzy) for every lane: dy, and the signals the cost needs in sig."""
+    r_eps, dr_eps, r_psi, dr_psi = reference(t, opt)
+    d_roll, d_pitch, d_yaw = step_disturbances(t, dist_start, dist_mag)
+    on_angles = opt[OPT_DIST_ANGLE] > 0.5
+    a_roll, a_pitch, a_yaw = d_roll, d_pitch, d_yaw
+    if on_angles:
+        d_roll = 0.0
+        d_pitch = 0.0
+        d_yaw = 0.0
+    k_role = int(opt[OPT_K_ROLE])
+    eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
+    e_eps, de_eps, e_psi, de_psi = sig[L_E_EPS], sig[L_DE_EPS], sig[L_E_PSI], sig[L_DE_PSI]
+    eps_m = sig[L_EPSM]
+    x1, x2, s = sig[L_X1], sig[L_X2], sig[L_S]
+    k_eps, k_psi, k_theta, p12, p22 = coef[0], coef[1], coef[2], coef[C_P12], coef[C_P22]
+    for j in range(n):
+        em = eps[j] + a_roll if on_angles else eps[j]
+        pm = psi[j] + a_yaw if on_angles else psi[j]
+        e_eps[j] = em - r_eps
+        de_eps[j] = deps[j] - dr_eps
+        e_psi[j] = pm - r_psi
+        de_psi[j] = dpsi[j] - dr_psi
+        eps_m[j] = em
+    _inputs_lanes(n, e_eps, de_eps, k_eps, p12, p22, k_role, x1, x2, s)
+    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL, y, dy, phi, k_role, eta[0], L_V1, 0)
+    _inputs_lanes(n, e_psi, de_psi, k_psi, p12, p22, k_role, x1, x2, s)
+    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL + N_RULES, y, dy, phi, k_role, eta[1], L_V2, 1)
+    # pitch reference, eq. 9
+    v1, v2 = sig[L_V1], sig[L_V2]
+    lim = opt[OPT_PITCH_LIMIT]
+    filtered = opt[OPT_PITCH_RATE_FILTERED] > 0.5
+    bw = opt[OPT_FILTER_BW]
+    e_theta, de_theta, cos_l, sgn_l = sig[L_E_THETA], sig[L_DE_THETA], sig[L_COS], sig[L_SGN]
+    z_filter, dz_filter = y[Y_FILTER], dy[Y_FILTER]
+    for j in range(n):
+        cos_eps = max(cos_poly(eps_m[j]), COS_FLOOR)
+        sgn = 1.0 if v1[j] >= 0.0 else -1.0
+        theta_d = atan2_right(sgn * v2[j], cos_eps * abs(v1[j]))
+        theta_d = lim if theta_d > lim else (-lim if theta_d < -lim else theta_d)
+        dtheta_d = bw * (theta_d - z_filter[j]) if filtered else 0.0
+        dz_filter[j] = dtheta_d
+        thm = theta[j] + a_pitch if on_angles else theta[j]
+        e_theta[j] = thm - theta_d
+        de_theta[j] = dtheta[j] - dtheta_d
+        cos_l[j] = cos_eps
+        sgn_l[j] = sgn
+    _inputs_lanes(n, e_theta, de_theta, k_theta, p12, p22, k_role, x1, x2, s)
+    _axis_lanes(n, coef, sig, C_GAMMA_T, Y_CTRL + 2 * N_RULES, y, dy, phi, k_role, eta[2], L_U2, 2)
+    # corrected eq. 6-7 and the rotors
+    u2l, u1a, u2a = sig[L_U2], sig[L_U1A], sig[L_U2A]
+    clip = opt[OPT_ROTOR_LIMITS_ON] > 0.5
+    f_min = opt[OPT_F_MIN]
+    f_max = opt[OPT_F_MAX]
+    for j in range(n):
+        u1 = sgn_l[j] * math.sqrt(v1[j] * v1[j] + (v2[j] / cos_l[j]) ** 2)
+        u2 = u2l[j]
+        if clip:
+            f_front = min(max(0.5 * (u1 + u2), f_min), f_max)
+            f_back = min(max(0.5 * (u1 - u2), f_min), f_max)
+            u1a[j] = f_front + f_back
+            u2a[j] = f_front - f_back
+        else:
+            u1a[j] = u1
+            u2a[j] = u2
+    if opt[OPT_SAMPLED] < 0.5:
+        dd_e, dd_t, dd_p = dy[Y_DEPS], dy[Y_DTHETA], dy[Y_DPSI]
+        d_e, d_t, d_p = dy[Y_EPS], dy[Y_THETA], dy[Y_PSI]
+        _accelerations_lanes(n, eps, theta, u1a, u2a, plant, d_roll, d_pitch, d_yaw, dd_e, dd_t, dd_p)
+        for j in range(n):
+            d_e[j] = deps[j]
+            d_t[j] = dtheta[j]
+            d_p[j] = dpsi[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accelerations_lanes(n: int, eps: np.ndarray, theta: np.ndarray, u1: np.ndarray, u2: np.ndarray,
+                         plant: np.ndarray, torque_roll: float, torque_pitch: float, torque_yaw: float,
+                         dd_eps: np.ndarray, dd_theta: np.ndarray, dd_psi: np.ndarray) -> None:
+    """plant_accelerations (eq. 1) for every lane."""
+    for j in range(n):
+        dd_eps[j], dd_theta[j], dd_psi[j] = _accelerations_inline(eps[j], theta[j], u1[j], u2[j], plant,
+                                                                  torque_roll, torque_pitch, torque_yaw)
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _plant_rk4_lanes(n: int, y: np.ndarray, t: float, h: float, u1: np.ndarray, u2: np.ndarray,
+                     plant: np.ndarray, opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray) -> None:
+    """_plant_rk4_step for every lane: one loop over the lanes, _plant_rk4 inside it."""
+    torque_roll, torque_pitch, torque_yaw = _torques(t + 0.5 * h, opt, dist_start, dist_mag)
+    eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
+    for j in range(n):
+        eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j] = _plant_rk4(
+            eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, u1[j], u2[j], plant,
+            torque_roll, torque_pitch, torque_yaw)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _limits_lanes(n: int, y: np.ndarray, opt: np.ndarray) -> None:
+    """apply_limits for every lane, as selects."""
+    lim = opt[OPT_PITCH_LIMIT]
+    theta, dtheta = y[Y_THETA], y[Y_DTHETA]
+    for j in range(n):
+        theta[j], dtheta[j] = _limited(theta[j], dtheta[j], -lim, lim)
+    if opt[OPT_ROLL_LIMIT_ON] > 0.5:
+        bottom = opt[OPT_ROLL_LOW]
+        top = opt[OPT_ROLL_HIGH]
+        eps, deps = y[Y_EPS], y[Y_DEPS]
+        for j in range(n):
+            eps[j], deps[j] = _limited(eps[j], deps[j], bottom, top)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _limited(angle: float, rate: float, bottom: float, top: float) -> tuple[float, float]:
+    """apply_limits's limited integrator on one angle and its rate, branch-free: the angle
+    clamped to [bottom, top] (top first, as there), the outward rate zeroed."""
+    high = angle > top
+    low = (angle < bottom) & (not high)
+    return (top if high else (bottom if low else angle),
+            0.0 if (high & (rate > 0.0)) | (low & (rate < 0.0)) else rate)
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _any_diverged(n: int, y: np.ndarray, limit: float, bad: np.ndarray) -> bool:
+    """_diverged of every lane into bad (the same test, written so that it vectorizes:
+    not (|v| <= bound) is true for NaN too); whether any lane diverged."""
+    count = 0
+    for j in range(n):
+        b = (not (abs(y[Y_EPS, j]) <= limit)) | (not (abs(y[Y_PSI, j]) <= limit))
+        for r in range(Y_CTRL):
+            b |= not (abs(y[r, j]) <= FINITE_MAX)
+        for r in range(Y_CTRL, N_STATE_FUZZY):
+            b |= not (abs(y[r, j]) <= WEIGHT_LIMIT)
+        bad[j] = b
+        count += b
+    return count > 0
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _swap_columns(a: np.ndarray, i: int, j: int) -> None:
+    for r in range(a.shape[0]):
+        tmp = a[r, i]
+        a[r, i] = a[r, j]
+        a[r, j] = tmp
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                      dist_start: np.ndarray, dist_mag: np.ndarray) -> np.ndarray:
+    """closed_loop_cost of every row of X (25-parameter fuzzy vectors; continuous RK4 or
+    sampled loop), all rows stepped together on this thread.
+
+    The lanes are padded to a multiple of LANE_MULTIPLE with copies of the first row, and the
+    loops run over the live lanes rounded up to that multiple: padding and diverged lanes (swapped
+    behind the live ones) are computed along and never read."""
+    rows = X.shape[0]
+    lanes = _padded(rows)
+    q = opt[OPT_LYAP_Q]
+    coef = np.empty((COEF_FUZZY_SIZE, lanes))
+    for j in range(lanes):
+        c = pack_fuzzy_coef(X[j if j < rows else 0], q)
+        for r in range(COEF_FUZZY_SIZE):
+            coef[r, j] = c[r]
+    state = np.zeros((6, N_STATE_FUZZY, lanes))  # y, k1..k4, ytmp
+    signals = np.zeros((2, N_LSIG, lanes))  # sig, scratch
+    work = np.zeros((N_WORK, lanes))  # phi (with its max and sum), sums
+    bad = np.zeros(lanes, dtype=np.bool_)
+    row = np.arange(lanes)  # row of X in each lane (padding lanes: rows >= X.shape[0])
+    out = np.empty(lanes)
+    _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out)
+    return out[:rows].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                dist_start: np.ndarray, dist_mag: np.ndarray, state: np.ndarray, signals: np.ndarray,
+                work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray) -> None:
+    """fuzzy_costs_lanes's loop, on borrowed views of the arrays it allocated (see _borrowed:
+    here the dozens of row views a step takes would each cost an atomic reference count)."""
+    coef, plant, eta, opt = _borrowed(coef), _borrowed(plant), _borrowed(eta), _borrowed(opt)
+    dist_start, dist_mag, state, signals = _borrowed(dist_start), _borrowed(dist_mag), _borrowed(state), _borrowed(signals)
+    work, bad, row, out = _borrowed(work), _borrowed(bad), _borrowed(row), _borrowed(out)
+    y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
+    sig, scratch_sig = signals[0], signals[1]
+    phi = work[W_PHI:W_PHI + N_RULES + 2]
+    sums = work[W_SUMS:W_SUMS + 2]  # sum of squared errors, IACS
+    dt = opt[OPT_DT]
+    n_steps = int(opt[OPT_N_STEPS])
+    sampled = opt[OPT_SAMPLED] > 0.5
+    substeps = max(1, int(opt[OPT_SUBSTEPS]))
+    limit = opt[OPT_DIVERGENCE_ANGLE]
+    t_final = n_steps * dt
+    weight = opt[OPT_EFFORT_WEIGHT]
+    n = rows  # live lanes: 0..n-1
+    for k in range(n_steps + 1):
+        width = _padded(n)  # lanes computed: the live ones and up to LANE_MULTIPLE - 1 more
+        t = k * dt
+        _rhs_lanes(width, t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+        sum_sq, iacs = sums[0], sums[1]
+        e_eps, e_theta, e_psi = sig[L_E_EPS], sig[L_E_THETA], sig[L_E_PSI]
+        for j in range(width):
+            sum_sq[j] += e_eps[j] ** 2 + e_theta[j] ** 2 + e_psi[j] ** 2
+        if k == n_steps:
+            break
+        v1, v2, u2 = sig[L_V1], sig[L_V2], sig[L_U2]
+        for j in range(width):
+            iacs[j] += (abs(v1[j]) + abs(v2[j]) + abs(u2[j])) * dt
+        if sampled:
+            h = dt / substeps
+            for m in range(substeps):
+                _plant_rk4_lanes(width, y, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt, dist_start, dist_mag)
+                _limits_lanes(width, y, opt)
+            for j in range(width):
+                for r in range(Y_FILTER, N_STATE_FUZZY):
+                    y[r, j] += dt * k1[r, j]
+        else:
+            h = 0.5 * dt
+            _stage(width, ytmp, y, h, k1)
+            _rhs_lanes(width, t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k2, scratch_sig, phi)
+            _stage(width, ytmp, y, h, k2)
+            _rhs_lanes(width, t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k3, scratch_sig, phi)
+            _stage(width, ytmp, y, dt, k3)
+            _rhs_lanes(width, t + dt, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k4, scratch_sig, phi)
+            for j in range(width):
+                for r in range(N_STATE_FUZZY):
+                    y[r, j] += dt / 6.0 * (k1[r, j] + 2.0 * k2[r, j] + 2.0 * k3[r, j] + k4[r, j])
+            _limits_lanes(width, y, opt)
+        if _any_diverged(n, y, limit, bad):
+            j = 0
+            while j < n:
+                if bad[j]:
+                    t_end = (k + 1) * dt
+                    cost = DIVERGED_COST * (2.0 - t_end / t_final)
+                    out[row[j]] = cost + weight * sums[1, j] / t_final if weight > 0.0 else cost
+                    n -= 1
+                    if j != n:
+                        _swap_columns(y, j, n)
+                        _swap_columns(coef, j, n)
+                        _swap_columns(sums, j, n)
+                        bad[j] = bad[n]
+                        moved = row[j]
+                        row[j] = row[n]
+                        row[n] = moved
+                    continue
+                j += 1
+            if n == 0:
+                break
+    for j in range(n):
+        rmse = math.sqrt(sums[0, j] / (n_steps + 1))
+        out[row[j]] = rmse + weight * sums[1, j] / t_final if weight > 0.0 else rmse
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _padded(n: int) -> int:
+    """n rounded up to a multiple of LANE_MULTIPLE."""
+    return (n + LANE_MULTIPLE - 1) // LANE_MULTIPLE * LANE_MULTIPLE
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stage(n: int, ytmp: np.ndarray, y: np.ndarray, h: float, k: np.ndarray) -> None:
+    """An RK4 stage's state, y + h k, for every lane."""
+    for j in range(n):
+        for r in range(N_STATE_FUZZY):
+            ytmp[r, j] = y[r, j] + h * k[r, j]
+
+
+def lanes_apply(opt: np.ndarray) -> bool:
+    """Whether population_costs steps the population lane by lane for these options."""
+    return bool(opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5))
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                     dist_start: np.ndarray, dist_mag: np.ndarray, threads: int) -> np.ndarray:
+    """closed_loop_cost of every row of X, bit-for-bit, spread over numba's threads: the fuzzy
+    controller's continuous RK4 and sampled loops in blocks of lanes (one block per thread,
+    ``threads`` = numba.get_num_threads(), at most MAX_LANES candidates a block), anything else
+    row by row. (The thread count is an argument: read inside, it keeps numba from caching.)"""
+    n = X.shape[0]
+    costs = np.empty(n)
+    lanes = opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5)
+    if not lanes:
+        for i in prange(n):
+            costs[i] = closed_loop_cost(X[i], plant, eta, opt, dist_start, dist_mag)
+        return costs
+    blocks = max(min(n, max(threads, 1)), (n + MAX_LANES - 1) // MAX_LANES)
+    for b in prange(blocks):
+        lo = b * n // blocks
+        hi = (b + 1) * n // blocks
+        costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], plant, eta, opt, dist_start, dist_mag)
     return costs

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+import numba
 import numpy as np
 
 from . import compile_notice  # noqa: F401  (says so when a kernel compiles at run time)
@@ -270,7 +271,8 @@ def batch_cost(X: np.ndarray, scenario: str | Scenario = "nominal", options: Mod
     width = N_PARAMS if packed.opt[K.OPT_CONTROLLER] == K.CONTROLLER_FUZZY else N_PID_PARAMS
     if X.shape[1] != width:
         raise ParameterError("params", f"expected rows of {width} values, got shape {X.shape}")
-    return K.closed_loop_cost_batch(X, packed.plant, packed.eta, packed.opt, packed.dist_start, packed.dist_mag)
+    return K.population_costs(X, packed.plant, packed.eta, packed.opt, packed.dist_start, packed.dist_mag,
+                            numba.get_num_threads())
 
 
 __all__ = ["simulate", "cost", "batch_cost", "SimulationResult", "pack", "PackedProblem",

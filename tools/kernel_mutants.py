@@ -86,7 +86,7 @@ MUTANTS: tuple[Mutant, ...] = (
            "for j in range(Y_FILTER, n_state):\n                y[j] += dt * k1[j]",
            "for j in range(Y_FILTER, n_state):\n                y[j] += 0.5 * dt * k1[j]"),
     Mutant("torque_at_step_start", "the sampled plant's torques from the step's start, not its midpoint",
-           "tr, tp, ty = _torques(t + hh, opt, dist_start, dist_mag)", "tr, tp, ty = _torques(t, opt, dist_start, dist_mag)"),
+           "tr, tp, ty = _torques(t + 0.5 * h, opt, dist_start, dist_mag)", "tr, tp, ty = _torques(t, opt, dist_start, dist_mag)"),
     Mutant("yaw_never_diverges", "a yaw angle beyond the limit no longer ends the run",
            "if abs(y[Y_EPS]) > limit or abs(y[Y_PSI]) > limit:", "if abs(y[Y_EPS]) > limit:"),
 )

@@ -36,7 +36,11 @@ def _all_presets():
 
 def test_the_paper_profile_reproduces_the_numbers_from_before_the_rig_options():
     """Recorded at commit b41c9b9, before rotor limits, sampling and gravity sign existed: every
-    preset, scenario and option variant must give bit-for-bit the same RMSE, IACS and t_end."""
+    preset, scenario and option variant must give bit-for-bit the same RMSE, IACS and t_end.
+    Re-recorded once, when the kernel moved from libm's exp, sin, cos, atan2 to its own
+    (2026-12-16, docs/MODEL.md "Numerics"): the PID presets then stayed within 2e-16 of the
+    b41c9b9 figures, helitune_de within 4.5 %, paper_mpso within 25 %, and paper_pso flipped to
+    divergence in some cases (loops that follow the last bit of a function)."""
     before = json.loads(BEFORE.read_text())
     assert options_for_profile("paper") == ModelOptions()
     for key, (rmse, iacs, diverged, t_end) in before.items():

@@ -54,6 +54,8 @@ def run_cost(cache_dir: str) -> tuple[dict[str, Any], str]:
     return json.loads(result.stdout.splitlines()[-1]), result.stderr
 
 
+# the recorded run, the cost and the population batch (the functions they call are compiled into them)
+ENTRY_POINTS = tuple(f"heli_core.kernel.{name}" for name in ("run_closed_loop", "closed_loop_cost", "population_costs"))
 FRESH_WARM_UP = ("import json; from heli_core.warmup import warm_up; r = warm_up(); "
                  "print(json.dumps({'reached': r.compiled + r.loaded, 'dirs': r.cache_dirs}))")
 
@@ -63,14 +65,14 @@ def test_warm_up_reaches_the_recorded_cost_and_batch_kernels():
     fresh = subprocess.run([sys.executable, "-c", FRESH_WARM_UP], capture_output=True, text=True, timeout=600)
     assert fresh.returncode == 0, fresh.stderr
     report = json.loads(fresh.stdout.splitlines()[-1])
-    for name in ("run_closed_loop", "closed_loop_cost", "closed_loop_cost_batch"):
-        assert f"heli_core.kernel.{name}" in report["reached"]
+    for name in ENTRY_POINTS:
+        assert name in report["reached"]
     assert {case.controller for case in CASES} == {"fuzzy", "pid"}
     assert report["dirs"]
     warm_up()
     dispatchers = kernel_dispatchers()
-    for name in ("run_closed_loop", "closed_loop_cost", "closed_loop_cost_batch"):
-        assert dispatchers[f"heli_core.kernel.{name}"].signatures  # compiled or loaded, in memory now
+    for name in ENTRY_POINTS:
+        assert dispatchers[name].signatures  # compiled or loaded, in memory now
     again = warm_up()  # this process has them all in memory now: nothing compiled, nothing loaded
     assert (again.compiled, again.loaded) == ([], []) and "already in memory" in again.summary()
 
