@@ -799,6 +799,8 @@ def closed_loop_cost_batch(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, op
 # through the scalar kernel, row by row.
 
 MAX_LANES = 64  # candidates stepped together by one thread; a larger population is split
+MIN_BLOCK_ROWS = 12  # fewer candidates per thread than this go one at a time: a block is padded to
+# 16 lanes, and 16 lanes cost what about 8 single simulations cost (docs/BENCHMARKS.md)
 LANE_MULTIPLE = 16  # lanes are padded to a multiple of this: LLVM's vector loop body (4 doubles x
 # 4 interleaved) takes whole multiples of 16 and leaves the rest to a scalar remainder, which
 # with these functions is three times slower per lane (30 lanes: 16 vector, 14 scalar)
@@ -1149,9 +1151,10 @@ def _stage(n: int, ytmp: np.ndarray, y: np.ndarray, h: float, k: np.ndarray) -> 
             ytmp[r, j] = y[r, j] + h * k[r, j]
 
 
-def lanes_apply(opt: np.ndarray) -> bool:
-    """Whether population_costs steps the population lane by lane for these options."""
-    return bool(opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5))
+def lanes_apply(opt: np.ndarray, rows: int = MIN_BLOCK_ROWS) -> bool:
+    """Whether population_costs steps a population of ``rows`` lane by lane for these options."""
+    return bool(opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5)
+                and rows >= MIN_BLOCK_ROWS)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -1159,16 +1162,17 @@ def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
                      dist_start: np.ndarray, dist_mag: np.ndarray, threads: int) -> np.ndarray:
     """closed_loop_cost of every row of X, bit-for-bit, spread over numba's threads: the fuzzy
     controller's continuous RK4 and sampled loops in blocks of lanes (one block per thread,
-    ``threads`` = numba.get_num_threads(), at most MAX_LANES candidates a block), anything else
-    row by row. (The thread count is an argument: read inside, it keeps numba from caching.)"""
+    ``threads`` = numba.get_num_threads(), MIN_BLOCK_ROWS to MAX_LANES candidates a block),
+    anything else, and a population too small for a block, row by row. (The thread count is an
+    argument: read inside, it keeps numba from caching.)"""
     n = X.shape[0]
     costs = np.empty(n)
     lanes = opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5)
-    if not lanes:
+    blocks = max(min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
+    if not lanes or n < MIN_BLOCK_ROWS:
         for i in prange(n):
             costs[i] = closed_loop_cost(X[i], plant, eta, opt, dist_start, dist_mag)
         return costs
-    blocks = max(min(n, max(threads, 1)), (n + MAX_LANES - 1) // MAX_LANES)
     for b in prange(blocks):
         lo = b * n // blocks
         hi = (b + 1) * n // blocks

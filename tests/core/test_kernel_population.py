@@ -8,7 +8,7 @@ import pytest
 
 from heli_core import kernel as K
 from heli_core.decision import PRESETS, get_preset
-from heli_core.kernel import MAX_LANES, fuzzy_costs_lanes, lanes_apply, population_costs
+from heli_core.kernel import MAX_LANES, MIN_BLOCK_ROWS, fuzzy_costs_lanes, lanes_apply, population_costs
 from heli_core.options import ModelOptions, options_for_profile
 from heli_core.simulate import batch_cost, pack
 
@@ -72,12 +72,15 @@ def test_the_effort_term_is_added_as_the_scalar_kernel_adds_it():
         assert np.all(scalar > _scalar(X, plain))  # the term is there, and it is positive
 
 
-@pytest.mark.parametrize("size", [1, 2, 5, 31, MAX_LANES + 6])
+@pytest.mark.parametrize("size", [1, 2, 5, MIN_BLOCK_ROWS, 31, MAX_LANES + 6])
 @pytest.mark.parametrize("threads", [1, 2, 3])
 def test_any_split_into_blocks_gives_the_same_costs(size, threads):
     args = _args("rig")
     X = _population(size, seed=size)
-    assert np.array_equal(population_costs(X, *args, threads), _scalar(X, args))
+    scalar = _scalar(X, args)
+    assert np.array_equal(population_costs(X, *args, threads), scalar)
+    assert np.array_equal(fuzzy_costs_lanes(X, *args), scalar)  # one block, however small
+    assert lanes_apply(args[2], size) == (size >= MIN_BLOCK_ROWS)
 
 
 def test_the_pid_and_the_euler_loop_go_row_by_row_with_the_same_costs():
