@@ -801,9 +801,10 @@ def closed_loop_cost_batch(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, op
 MAX_LANES = 64  # candidates stepped together by one thread; a larger population is split
 MIN_BLOCK_ROWS = 12  # fewer candidates per thread than this go one at a time: a block is padded to
 # 16 lanes, and 16 lanes cost what about 8 single simulations cost (docs/BENCHMARKS.md)
-LANE_MULTIPLE = 16  # lanes are padded to a multiple of this: LLVM's vector loop body (4 doubles x
-# 4 interleaved) takes whole multiples of 16 and leaves the rest to a scalar remainder, which
-# with these functions is three times slower per lane (30 lanes: 16 vector, 14 scalar)
+LANE_MULTIPLE = 16  # lanes are padded to a multiple of this: LLVM's vector loop body takes whole
+# multiples of its width times its interleave and leaves the rest to a scalar remainder, which
+# with these functions is about three times slower per lane (measured: 30 lanes 3.22 ms on the
+# rig, 32 lanes 3.01 ms, before padding; our reading: 16 of the 30 ran vectorized)
 
 # rows of the per-lane signal array
 (L_E_EPS, L_E_THETA, L_E_PSI, L_V1, L_V2, L_U2, L_U1A, L_U2A, L_X1, L_X2, L_S, L_COS, L_SGN, L_EPSM,
