@@ -98,12 +98,16 @@ def main() -> None:
         against_revision(args.against, x_de, args.repeats)
 
 
+def kernel_source_of(revision: str) -> str:
+    """heli_core/kernel.py of a git revision, numba's cache off."""
+    repo = Path(__file__).resolve().parents[1]
+    return subprocess.run(["git", "-C", str(repo), "show", f"{revision}:heli_core/kernel.py"], check=True,
+                          capture_output=True, text=True).stdout.replace("cache=True", "cache=False")
+
+
 def load_kernel_of(revision: str):
     """heli_core/kernel.py of a git revision as a module of its own, numba's cache off."""
-    repo = Path(__file__).resolve().parents[1]
-    source = subprocess.run(["git", "-C", str(repo), "show", f"{revision}:heli_core/kernel.py"], check=True,
-                            capture_output=True, text=True).stdout.replace("cache=True", "cache=False")
-    return module_from_source(source, Path(tempfile.mkdtemp()) / f"kernel_{revision}.py")
+    return module_from_source(kernel_source_of(revision), Path(tempfile.mkdtemp()) / f"kernel_{revision}.py")
 
 
 def module_from_source(source: str, path: Path):

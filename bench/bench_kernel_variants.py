@@ -1,17 +1,18 @@
 """Where a step of the kernel goes, measured by timing variants (issue 12, item 3).
 
-Each variant is the current heli_core/kernel.py with one part removed or replaced (a text
-substitution, or a snippet from bench/kernel_variants/), compiled uncached in this process and
-timed against the current kernel, alternated, one core, on this thread's CPU time. A variant
-that removes arithmetic changes the closed loop's behaviour: its run is only comparable while it
-does not diverge (a diverged run stops early), so each line prints the variant's cost beside its
+Each variant is heli_core/kernel.py of a revision (`--revision`, default 515c663: the libm
+kernel these variants were written on, before the population kernel) with one part removed or
+replaced (a text substitution, or a snippet from bench/kernel_variants/), compiled uncached in
+this process and timed against that revision's kernel, alternated, one core, on this thread's
+CPU time. A variant that removes arithmetic changes the closed loop's behaviour: its run is
+only comparable while it does not diverge (a diverged run stops early), so each line prints the variant's cost beside its
 time. Each variant compiles uncached (about 30 s each).
 
 Also prints the firing strengths of a population evaluated lane by lane (7 rules x 32
 candidates, loops the compiler vectorizes, a polynomial exp) against the scalar firing: the
 measured ground for a population-vectorized kernel.
 
-    .venv/bin/python bench/bench_kernel_variants.py [--repeats 10]
+    .venv/bin/python bench/bench_kernel_variants.py [--repeats 10] [--revision REV] [--only TEXT]
 
 Prints figures; it is not a test.
 """
@@ -32,8 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_kernel import module_from_source  # noqa: E402
-from heli_core import kernel as current  # noqa: E402
+from bench_kernel import kernel_source_of, module_from_source  # noqa: E402
 from heli_core.decision import get_preset  # noqa: E402
 from heli_core.options import options_for_profile  # noqa: E402
 from heli_core.simulate import pack  # noqa: E402
@@ -73,8 +73,7 @@ VARIANTS = {
 }
 
 
-def load_variant(name: str, substitutions: list[tuple[str, str]], folder: Path):
-    source = (ROOT / "heli_core" / "kernel.py").read_text().replace("cache=True", "cache=False")
+def load_variant(name: str, substitutions: list[tuple[str, str]], folder: Path, source: str):
     source = source.replace("from numba.extending import intrinsic",
                             "from numba.extending import intrinsic\nfrom llvmlite import ir as llvm_ir")
     for old, new in substitutions:
@@ -82,7 +81,7 @@ def load_variant(name: str, substitutions: list[tuple[str, str]], folder: Path):
             source = _insert_before_lyapunov(source, (SNIPPETS / new).read_text())
             continue
         if old not in source:
-            raise SystemExit(f"variant {name!r}: the kernel no longer contains {old[:60]!r}")
+            raise SystemExit(f"variant {name!r}: that revision's kernel does not contain {old[:60]!r}")
         source = source.replace(old, new)
     stem = "kernel_variant_" + "".join(ch if ch.isalnum() else "_" for ch in name)[:40]
     return module_from_source(source, folder / f"{stem}.py")
@@ -101,14 +100,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=10)
     parser.add_argument("--only", default="", help="run only the variants whose name contains this")
+    parser.add_argument("--revision", default="515c663", help="the git revision whose kernel is varied")
     args = parser.parse_args()
+    source = kernel_source_of(args.revision)
     numba.set_num_threads(1)
     cases = {"rig": ("rig_mpso", options_for_profile("rig")), "paper": ("paper_mpso", options_for_profile("paper"))}
     print(f"one core, CPU time of this thread, best of {args.repeats} alternated; load average {os.getloadavg()[0]:.1f}")
     with tempfile.TemporaryDirectory() as tmp:
+        current = module_from_source(source, Path(tmp) / f"kernel_{args.revision}.py")
         for vname in [v for v in VARIANTS if not args.only or args.only in v]:
             subs = VARIANTS[vname]
-            module = load_variant(vname, subs, Path(tmp))
+            module = load_variant(vname, subs, Path(tmp), source)
             for profile, (preset, options) in cases.items():
                 p = pack("nominal", options)
                 x = get_preset(preset)
@@ -121,7 +123,7 @@ def main() -> None:
                 # a diverged run stops early and costs DIVERGED_COST * (2 - t_fail / T)
                 note = ("diverged, stopped early: time not comparable" if cost >= current.DIVERGED_COST
                         else "ran the whole simulation")
-                print(f"{vname:55s} {profile:5s}: now {t_old * 1e3:6.2f} ms, variant {t_new * 1e3:6.2f} ms, "
+                print(f"{vname:55s} {profile:5s}: {args.revision} {t_old * 1e3:6.2f} ms, variant {t_new * 1e3:6.2f} ms, "
                       f"{t_old / t_new:4.2f}x; cost {base:.6g} -> {cost:.6g} ({note})", flush=True)
     if not args.only:
         firing_lanes_figures()
@@ -132,7 +134,7 @@ def firing_lanes_figures() -> None:
     from firing_lanes import compare
 
     scalar, lanes, diff = compare()
-    print(f"firing strengths, 7 rules: scalar loop with libm exp {scalar:.1f} ns per candidate; 32 candidates "
+    print(f"firing strengths, 7 rules: the kernel's scalar loop {scalar:.1f} ns per candidate; 32 candidates "
           f"lane by lane (vectorized loops, polynomial exp) {lanes:.1f} ns per candidate: {scalar / lanes:.2f}x; "
           f"largest difference {diff:.1e}")
 

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 import numba
@@ -33,7 +32,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_kernel import load_kernel_of  # noqa: E402
+from bench_kernel import best_of, load_kernel_of  # noqa: E402
+from bench_kernel_variants import cpu_best  # noqa: E402
 from heli_core import kernel as K  # noqa: E402
 from heli_core.decision import PRESETS, get_preset  # noqa: E402
 from heli_core.options import options_for_profile  # noqa: E402
@@ -41,17 +41,6 @@ from heli_core.simulate import pack  # noqa: E402
 
 CASES = {"paper": "helitune_de", "rig": "rig_mpso"}
 SIZE = 30
-
-
-def best_time(fn, repeats: int, clock=time.thread_time) -> float:
-    """Best time of fn over repeats runs: thread CPU time by default (the machine is shared),
-    wall time for the runs on several threads."""
-    best = np.inf
-    for _ in range(repeats):
-        t0 = clock()
-        fn()
-        best = min(best, clock() - t0)
-    return best
 
 
 def main() -> None:
@@ -75,7 +64,7 @@ def main() -> None:
                     "population": lambda: K.population_costs(X, *kargs, 1)}
             for fn in runs.values():
                 fn()
-            ms = {name: best_time(fn, args.repeats) / SIZE * 1e3 for name, fn in runs.items()}
+            ms = {name: cpu_best(fn, args.repeats) / SIZE * 1e3 for name, fn in runs.items()}
             diverged = int((runs["scalar"]() >= K.DIVERGED_COST).sum())
             print(f"{profile:5s} {preset} x {SIZE} {kind} ({diverged} diverge), one core, ms per simulation: "
                   f"{args.against} {ms['baseline']:.2f}; scalar now {ms['scalar']:.2f}; "
@@ -84,9 +73,9 @@ def main() -> None:
         X = populations["jittered"]
         K.population_costs(X, *kargs, 2)
         numba.set_num_threads(1)
-        one = best_time(lambda: K.population_costs(X, *kargs, 1), args.repeats, time.perf_counter)
+        one = best_of(lambda: K.population_costs(X, *kargs, 1), args.repeats)
         numba.set_num_threads(2)
-        two = best_time(lambda: K.population_costs(X, *kargs, 2), args.repeats, time.perf_counter)
+        two = best_of(lambda: K.population_costs(X, *kargs, 2), args.repeats)
         presets = np.vstack([get_preset(name) for name in PRESETS])
         mixed = np.clip(np.vstack([presets, presets[0] + rng.normal(0, 2, (24, presets.shape[1]))]), 0, 1000)
         same = np.array_equal(K.population_costs(mixed, *kargs, 2), K.closed_loop_cost_batch(mixed, *kargs))

@@ -3,7 +3,9 @@ scalar loop: bench/bench_kernel_variants.py's ground for a population-vectorized
 
 Lane by lane: each quantity is an array over the candidates and every loop runs over them (a
 run-time count, so LLVM's loop vectorizer takes it), with a polynomial exp made of arithmetic
-only; the scalar loop is the kernel's own fuzzy_firing (libm's exp, one candidate at a time)."""
+only; the scalar loop is the kernel's own fuzzy_firing, one candidate at a time (libm's exp until
+the kernel took its own, arithmetic-only exp_poly on 2026-12-16: the figures in docs/BENCHMARKS.md
+were taken on libm's)."""
 
 from __future__ import annotations
 

@@ -821,8 +821,9 @@ def _axis_lanes(n: int, coef: np.ndarray, sig: np.ndarray, gamma_off: int, w_off
                 dy: np.ndarray, phi: np.ndarray, k_role: int, eta: float, out_row: int, k_row: int) -> None:
     """_fuzzy_axis and fuzzy_firing for every lane: inputs sig[L_X1], sig[L_X2] (scaled
     and clamped), s = p12 e + p22 de in sig[L_S]; output into sig[out_row], weight rates into dy.
-    A loop over the lanes per rule and stage: LLVM vectorizes these (a single loop over the lanes
-    with the rules inside it does not vectorize, and is twice as slow)."""
+    phi holds the N_RULES strengths, then their max and their sum, a row each. A loop over the
+    lanes per rule and stage: LLVM vectorizes these (a single loop over the lanes with the rules
+    inside it does not vectorize, and is twice as slow)."""
     x1 = sig[L_X1]
     x2 = sig[L_X2]
     zmax = phi[N_RULES]
@@ -868,6 +869,7 @@ def _axis_lanes(n: int, coef: np.ndarray, sig: np.ndarray, gamma_off: int, w_off
     elif k_role == 2:
         for j in range(n):
             out[j] -= kk[j] * s[j]
+
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _inputs_lanes(n: int, e: np.ndarray, de: np.ndarray, k: np.ndarray, p12: np.ndarray, p22: np.ndarray,
@@ -973,6 +975,7 @@ def _accelerations_lanes(n: int, eps: np.ndarray, theta: np.ndarray, u1: np.ndar
         dd_eps[j], dd_theta[j], dd_psi[j] = _accelerations_inline(eps[j], theta[j], u1[j], u2[j], plant,
                                                                   torque_roll, torque_pitch, torque_yaw)
 
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _plant_rk4_lanes(n: int, y: np.ndarray, t: float, h: float, u1: np.ndarray, u2: np.ndarray,
                      plant: np.ndarray, opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray) -> None:
@@ -1009,6 +1012,7 @@ def _limited(angle: float, rate: float, bottom: float, top: float) -> tuple[floa
     return (top if high else (bottom if low else angle),
             0.0 if (high & (rate > 0.0)) | (low & (rate < 0.0)) else rate)
 
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _any_diverged(n: int, y: np.ndarray, limit: float, bad: np.ndarray) -> bool:
     """_diverged of every lane into bad (the same test, written so that it vectorizes:
@@ -1023,6 +1027,7 @@ def _any_diverged(n: int, y: np.ndarray, limit: float, bad: np.ndarray) -> bool:
         bad[j] = b
         count += b
     return count > 0
+
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _swap_columns(a: np.ndarray, i: int, j: int) -> None:
@@ -1070,7 +1075,7 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     work, bad, row, out = _borrowed(work), _borrowed(bad), _borrowed(row), _borrowed(out)
     y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
     sig, scratch_sig = signals[0], signals[1]
-    phi = work[W_PHI:W_PHI + N_RULES + 2]
+    phi = work[W_PHI:W_SUMS]
     sums = work[W_SUMS:W_SUMS + 2]  # sum of squared errors, IACS
     dt = opt[OPT_DT]
     n_steps = int(opt[OPT_N_STEPS])
@@ -1152,10 +1157,10 @@ def _stage(n: int, ytmp: np.ndarray, y: np.ndarray, h: float, k: np.ndarray) -> 
             ytmp[r, j] = y[r, j] + h * k[r, j]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
 def lanes_apply(opt: np.ndarray, rows: int = MIN_BLOCK_ROWS) -> bool:
     """Whether population_costs steps a population of ``rows`` lane by lane for these options."""
-    return bool(opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5)
-                and rows >= MIN_BLOCK_ROWS)
+    return opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5) and rows >= MIN_BLOCK_ROWS
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -1168,12 +1173,11 @@ def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
     argument: read inside, it keeps numba from caching.)"""
     n = X.shape[0]
     costs = np.empty(n)
-    lanes = opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5)
-    blocks = max(min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
-    if not lanes or n < MIN_BLOCK_ROWS:
+    if not lanes_apply(opt, n):
         for i in prange(n):
             costs[i] = closed_loop_cost(X[i], plant, eta, opt, dist_start, dist_mag)
         return costs
+    blocks = max(min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
     for b in prange(blocks):
         lo = b * n // blocks
         hi = (b + 1) * n // blocks
