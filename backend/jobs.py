@@ -219,6 +219,11 @@ class JobManager:
             if not subscribers:
                 del self._job_subscribers[job_id]
 
+    def broadcast(self, message: dict[str, Any]) -> None:
+        """A notice for every job-list stream (/ws/jobs) that is not about one job (the 3D scene's owner)."""
+        for queue in self._list_subscribers:
+            queue.put_nowait(message)
+
     def _publish(self, job: JobPublic, final: bool = False, progress_only: bool = False) -> None:
         if final:
             message = {"type": "final", "job": job.model_dump(mode="json")}

@@ -35,3 +35,11 @@ def browser():
         b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         yield b
         b.close()
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """Every test that drives Chromium is marked `browser`, marked by hand or not, so
+    `make test-fast` (-m "not browser and not docker") never starts one."""
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)

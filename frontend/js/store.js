@@ -94,6 +94,8 @@ export function startJobStream() {
       } else if (msg.type === "job" && msg.job) {
         putJob(msg.job);
         bus.emit("jobs", jobs);
+      } else if (msg.type === "viewer") {
+        bus.emit("viewer-owner", msg); // another browser (or this one) loaded the shared 3D scene
       }
     },
     onState(state) {

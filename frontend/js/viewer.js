@@ -29,16 +29,19 @@ export class ViewerTab {
     this.getSnapshot = getSnapshot;
     this.available = null; // null unknown, true, false
     this.url = null;
-    this.myLoadAt = null; // loaded_at of this tab's last load
+    this.myLoadId = null; // load_id of this tab's last load, while the scene still shows it
+    this.loading = false; // a load of this tab is on its way (its own notice is not "another browser")
+    this.newest = null; // the newest owner notice seen (pushed on /ws/jobs, or polled)
+    this.statusSeq = 0; // bumped by every status line, so a slow refresh does not overwrite a newer one
     this.poll = null;
   }
 
   /** Who the shared scene shows: this tab's run, or another browser's (and since when). */
   ownerText(info) {
     if (!info.loaded || !info.loaded_at) return "";
-    if (info.loaded_by === tabName() && info.loaded_at === this.myLoadAt) return ` The scene shows your run (${tabName()}, ${clock(info.loaded_at)}).`;
+    if (info.loaded_by === tabName() && info.load_id === this.myLoadId) return ` The scene shows your run (${tabName()}, ${clock(info.loaded_at)}).`;
     const who = info.loaded_by || "another client";
-    const replaced = this.myLoadAt ? " It replaced your run: the scene is shared by every browser." : "";
+    const replaced = this.myLoadId ? " It replaced your run: the scene is shared by every browser." : "";
     return ` The scene shows a run loaded by ${who} at ${clock(info.loaded_at)}.${replaced}`;
   }
 
@@ -46,6 +49,12 @@ export class ViewerTab {
     $("#v-reload").addEventListener("click", () => this.refresh(true));
     $("#v-send").addEventListener("click", () => this.load(this.getSnapshot()));
     bus.on("viewer-load", (body) => this.load(body));
+    // the service pushes every load of the shared scene on the job stream; the poll of onShow is
+    // the fallback while that stream is down, and a page coming back to the front checks at once
+    bus.on("viewer-owner", (info) => this.noticeOwner(info));
+    document.addEventListener("visibilitychange", () => {
+      if (!document.hidden && document.body.dataset.tab === "viewer" && this.available) this.checkOwner();
+    });
   }
 
   onShow() {
@@ -60,18 +69,24 @@ export class ViewerTab {
 
   async checkOwner() {
     try {
-      const info = await api.get("api/viewer");
-      if (this.myLoadAt && info.loaded_at !== this.myLoadAt) {
-        this.status(`Another browser replaced the scene.${this.ownerText(info)}`, "warn");
-        this.myLoadAt = null;
-      }
+      this.noticeOwner(await api.get("api/viewer"));
     } catch { /* the next refresh says what is wrong */ }
+  }
+
+  /** Say so once when a load other than this tab's last one replaced the shared scene. */
+  noticeOwner(info) {
+    if (!info?.load_id) return;
+    if (!this.newest || info.load_id >= this.newest.load_id) this.newest = info;
+    if (this.loading || this.myLoadId === null || info.load_id <= this.myLoadId) return;
+    this.status(`Another browser replaced the scene.${this.ownerText({ loaded: true, ...info })}`, "warn");
+    this.myLoadId = null;
   }
 
   status(text, kind = "") {
     const el = $("#viewer-status");
     el.textContent = text;
     el.className = `status-text ${kind}`;
+    return ++this.statusSeq;
   }
 
   unavailable(reason) {
@@ -95,7 +110,7 @@ export class ViewerTab {
   }
 
   async refresh(force) {
-    this.status("Checking the 3D viewer…");
+    const mine = this.status("Checking the 3D viewer…");
     try {
       const declared = await hasRoute("/api/viewer");
       if (declared === false) { this.unavailable("this server has no /api/viewer endpoint."); return; }
@@ -104,7 +119,8 @@ export class ViewerTab {
       this.available = true;
       $("#v-send").disabled = false;
       this.show(this.fixUrl(info.url), force);
-      this.status(`Viewer at ${info.url}: ${info.clients ?? 0} client(s), ${info.loaded ? "a run is loaded" : "nothing loaded yet; use Show in 3D on the Tune tab"}.` + this.ownerText(info));
+      // a load that started meanwhile (Show in 3D opens this tab) has the newer word
+      if (this.statusSeq === mine) this.status(`Viewer at ${info.url}: ${info.clients ?? 0} client(s), ${info.loaded ? "a run is loaded" : "nothing loaded yet; use Show in 3D on the Tune tab"}.` + this.ownerText(info));
     } catch (err) {
       this.unavailable(err.message);
     }
@@ -130,8 +146,14 @@ export class ViewerTab {
       const declared = await hasRoute("/api/viewer/load");
       if (declared === false) { this.unavailable("this server has no /api/viewer/load endpoint."); return; }
       const before = await api.get("api/viewer").catch(() => null);
-      const res = await api.post("api/viewer/load", { ...body, loaded_by: tabName() });
-      this.myLoadAt = res.loaded_at;
+      let res;
+      this.loading = true;
+      try {
+        res = await api.post("api/viewer/load", { ...body, loaded_by: tabName() });
+      } finally {
+        this.loading = false;
+      }
+      this.myLoadId = res.load_id ?? null;
       const other = before?.loaded && before.loaded_by !== tabName() && before.loaded_at
         ? ` This replaced the run ${before.loaded_by || "another client"} loaded at ${clock(before.loaded_at)} (the scene is shared).` : "";
       this.available = true;
@@ -139,6 +161,7 @@ export class ViewerTab {
       if (res.url) this.show(this.fixUrl(res.url), false);
       this.status(`Showing the Tune tab's run (${body.scenario}, profile ${body.profile ?? "default"}` +
         `${body.compare ? ", with comparison" : ""}); duration ${fmt(res.duration, 3)} s.` + saturationText(res) + other);
+      if (this.newest) this.noticeOwner(this.newest); // another load landed after this one, during it
     } catch (err) {
       if (err.status === 404 || err.status === 503 || err.status === 0) this.unavailable(err.message);
       else this.status(`Could not load the run into the 3D viewer: ${err.message}`, "error-text");

@@ -376,8 +376,13 @@ def test_static_files_are_gzipped_and_plotly_is_cached(api):
 
 
 def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser, base_url):
+    """The service pushes every load on /ws/jobs: a browser whose run was replaced says so at once,
+    on another tab (where no poll runs: only the push can tell) and on the 3D tab (where the 3 s
+    poll is the fallback). Two loads within one second used to look like one (docs/TESTING.md)."""
     pages = []
     contexts = [browser.new_context(viewport={"width": 1280, "height": 800}) for _ in range(2)]
+    replaced = "() => document.querySelector('#viewer-status').textContent.includes('Another browser replaced')"
+    showing = "() => document.querySelector('#viewer-status').textContent.startsWith('Showing')"
     try:
         for context in contexts:
             pg = context.new_page()
@@ -386,19 +391,27 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
             pg.wait_for_function("() => window.__heliTiming.draws >= 1")
             pages.append(pg)
         first, second = pages
+        # Clicks go only to a page on the Tune tab: a page playing the 3D scene (WebGL on
+        # SwiftShader, on the CPU) can take longer than a click's timeout to take the input.
         first.click("#t-3d")
-        first.wait_for_function("() => document.querySelector('#viewer-status').textContent.startsWith('Showing')")
+        first.wait_for_function(showing)
+        first.evaluate("location.hash = '#/tune'")  # its 3D tab's poll stops
+        first.wait_for_selector("#panel-viewer", state="hidden")
         second.click("#t-3d")
-        second.wait_for_function("() => document.querySelector('#viewer-status').textContent.startsWith('Showing')")
+        second.wait_for_function(showing)
         names = [pg.evaluate("sessionStorage.getItem('helitune.viewerTab')") for pg in pages]
         assert names[0] != names[1]
         assert f"replaced the run {names[0]} loaded at" in second.inner_text("#viewer-status")
-        # the first browser is told, within its next status check (every 3 s; brought to the front so
-        # Chromium does not throttle the timers of a page in the background)
-        first.bring_to_front()
-        first.wait_for_function("() => document.querySelector('#viewer-status').textContent.includes('Another browser replaced')",
-                                timeout=30_000)
-        assert f"loaded by {names[1]}" in first.inner_text("#viewer-status")
+        # polled on a timer: a page behind may draw no animation frame
+        first.wait_for_function(replaced, polling=200, timeout=10_000)
+        assert f"loaded by {names[1]}" in first.evaluate("document.querySelector('#viewer-status').textContent")
+        assert not second.evaluate(replaced)
+        # the other way round, the replaced browser on the 3D tab
+        first.click("#t-3d")
+        first.wait_for_function(showing)
+        assert f"replaced the run {names[1]} loaded at" in first.inner_text("#viewer-status")
+        second.wait_for_function(replaced, polling=200, timeout=10_000)
+        assert f"loaded by {names[0]}" in second.evaluate("document.querySelector('#viewer-status').textContent")
     finally:
         for context in contexts:
             context.close()

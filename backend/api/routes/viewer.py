@@ -82,7 +82,9 @@ class ViewerStatus(BaseModel):
     frames_sent: int
     helicopters: list[Helicopter]
     loaded_by: str | None = Field(None, description="the loaded_by of the last load (null: not given)")
-    loaded_at: str | None = Field(None, description="UTC ISO time of the last load")
+    loaded_at: str | None = Field(None, description="UTC ISO time of the last load (to the second: for people)")
+    load_id: int = Field(0, description="number of loads since the service started (0: none); changes on every "
+                                        "load, so a browser compares it, not loaded_at, to notice a replaced scene")
 
 
 class ViewerLoadResponse(ViewerStatus):
@@ -100,7 +102,21 @@ def get_viewer(request: Request) -> ViewerService:
 
 def status_of(viewer: ViewerService, request: Request) -> dict[str, Any]:
     owner = getattr(request.app.state, "viewer_owner", None) or {}
-    return viewer.status() | {"url": viewer_url(request), "loaded_by": owner.get("by"), "loaded_at": owner.get("at")}
+    return viewer.status() | {"url": viewer_url(request), "loaded_by": owner.get("by"), "loaded_at": owner.get("at"),
+                              "load_id": owner.get("id", 0)}
+
+
+def record_owner(request: Request, loaded_by: str | None, jobs: JobManager) -> None:
+    """Who replaced the shared scene, and when; told at once to every dashboard on /ws/jobs.
+
+    Two loads within one second have the same loaded_at, so the identity of a load is load_id,
+    a counter; the push means a browser in the background need not wait for its next poll.
+    """
+    previous = getattr(request.app.state, "viewer_owner", None) or {}
+    owner = {"by": loaded_by, "at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+             "id": previous.get("id", 0) + 1}
+    request.app.state.viewer_owner = owner
+    jobs.broadcast({"type": "viewer", "loaded": True, "loaded_by": owner["by"], "loaded_at": owner["at"], "load_id": owner["id"]})
 
 
 def _with_prefix(exc: RequestValidationError, prefix: str) -> RequestValidationError:
@@ -171,8 +187,7 @@ async def load_route(body: ViewerLoadRequest, request: Request, settings: Settin
         lambda: viewer.load(results[0], results[1] if len(results) > 1 else None, titles=titles,
                             autoplay=body.autoplay))
     # one scene for every browser: record who replaced it, so the others can say so
-    request.app.state.viewer_owner = {"by": body.loaded_by,
-                                      "at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    record_owner(request, body.loaded_by, jobs)
     return status_of(viewer, request)
 
 
