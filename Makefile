@@ -1,5 +1,6 @@
 # The two commands of README.md. `make run` sets up and starts the dashboard;
-# `make test` sets up and runs every test. `make setup` ends with the one-time compile of the
+# `make test` sets up and runs every test (`make test-fast`: all but the browser and Docker
+# ones, for the inner loop). `make setup` ends with the one-time compile of the
 # simulation kernels into numba's cache (python -m heli_core.warmup). `make mutants` and
 # `make kernel-mutants` are the mutation tests of docs/TESTING.md (CPU-heavy, not part of
 # `make test` or CI).
@@ -16,7 +17,10 @@ AXE := tests/frontend/axe/node_modules/axe-core/axe.min.js
 MUTANTS_SECONDS ?= 3600
 MUTANTS_CHILDREN ?= 2
 
-.PHONY: install setup test-setup run test bench mutants kernel-mutants clean
+# the slowest tests each `make test` lists at its end (docs/TESTING.md, "Time budget")
+DURATIONS ?= 25
+
+.PHONY: install setup test-setup run test test-fast bench mutants kernel-mutants clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -44,7 +48,11 @@ run: setup
 	$(VENV)/bin/helitune serve
 
 test: test-setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=$(DURATIONS)
+
+# the inner loop: every test but the browser (Chromium) and Docker ones; needs neither installed
+test-fast: setup
+	$(PY) -m pytest -q -m "not browser and not docker" --durations=10
 
 bench: setup
 	$(PY) bench/bench_kernel.py
