@@ -29,7 +29,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # compile the kernels now, visibly, rather than silently at the first simulation
-$(WARM): $(STAMP) $(wildcard heli_core/*.py)
+$(WARM): $(STAMP) $(wildcard heli_core/*.py heli_core/kernel/*.py)
 	$(PY) -m heli_core.warmup
 	touch $(WARM)
 

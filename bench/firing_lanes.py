@@ -15,7 +15,8 @@ import time
 import numpy as np
 from numba import njit
 
-from heli_core.kernel import C_CDE, C_CE, COEF_FUZZY_SIZE, FIRING_CUTOFF as CUTOFF, N_RULES, _float_from_bits, fuzzy_firing
+from heli_core.kernel import C_CDE, C_CE, COEF_FUZZY_SIZE, FIRING_CUTOFF as CUTOFF, N_RULES, fuzzy_firing
+from heli_core.kernel.mathfn import _float_from_bits
 
 LANES = 32
 

@@ -6,7 +6,7 @@ The service, the CLI and the campaign reach the kernels only through heli_core.s
 public functions (simulate, cost, batch_cost), so the warm-up calls exactly those, for each
 case of CASES (a controller and the model options that pick a kernel path), on a run a few
 steps long: whatever numba entry points those calls reach are compiled and cached (cache=True
-in kernel.py), and every later process (a worker, a Dask worker, the next CLI call) loads them
+in heli_core/kernel/), and every later process (a worker, a Dask worker, the next CLI call) loads them
 from the cache instead of compiling. A kernel reached by a new option needs one more case here.
 """
 

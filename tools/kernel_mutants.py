@@ -1,10 +1,10 @@
 """Curated mutation test of the numba kernel: one-line changes the kernel tests must catch.
 
-mutmut is too slow here (every mutant of kernel.py recompiles the whole closed loop), so this
+mutmut is too slow here (every mutant of the kernel recompiles the whole closed loop), so this
 applies a short list of hand-picked mutations one at a time, each to a fresh temporary copy
 of the tree (the real files are never edited), runs the kernel tests on the copy and reports
 which mutants the tests caught. A mutation is located by an exact source snippet that must
-occur exactly once; if the kernel has changed so that a snippet is gone, the script stops
+occur exactly once in the kernel package (heli_core/kernel/); if the kernel has changed so that a snippet is gone, the script stops
 with an error naming it rather than silently testing nothing.
 
     .venv/bin/python tools/kernel_mutants.py            # all mutants
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-KERNEL = "heli_core/kernel.py"
+KERNEL = "heli_core/kernel"  # the package: a snippet is looked for in every one of its files
 # the kernel's tests, the quick targeted ones first (pytest -x stops at the first failure); the
 # CLI tests of tests/core/test_inputs.py spawn their own processes and test the command line
 TESTS = ("tests/core/test_kernel_mutations.py", "tests/core/test_physics.py", "tests/core/test_kernel.py",
@@ -50,7 +50,12 @@ class Mutant:
     why: str  # what a test must notice
     original: str
     mutated: str
-    path: str = KERNEL
+
+    @property
+    def path(self) -> str:
+        """The kernel file that holds the snippet (check_snippets makes sure there is one)."""
+        holders = [f for f in sorted((REPO / KERNEL).glob("*.py")) if self.original in f.read_text()]
+        return str(holders[0].relative_to(REPO)) if holders else KERNEL
 
 
 MUTANTS: tuple[Mutant, ...] = (
@@ -74,19 +79,19 @@ MUTANTS: tuple[Mutant, ...] = (
            "dy[w_off + i] = -coef[gamma_off + i] * phi[i] * eta * s",
            "dy[w_off + i] = coef[gamma_off + i] * phi[i] * eta * s"),
     Mutant("uncorrected_eq6_7", "u1 without the 1/cos(eps) of the corrected eqs. 6-7",
-           "u1 = sgn * math.sqrt(v1 * v1 + (v2 / cos_eps) ** 2)", "u1 = sgn * math.sqrt(v1 * v1 + v2 * v2)"),
+           "return sgn * math.sqrt(v1 * v1 + (v2 / cos_eps) ** 2)", "return sgn * math.sqrt(v1 * v1 + v2 * v2)"),
     Mutant("reference_rate", "the reference's derivative loses its (1 - r) factor",
            "ds_ref = rate * s_ref * (1.0 - s_ref)", "ds_ref = rate * s_ref"),
     Mutant("iacs_without_u2", "IACS (eq. 21) forgets the pitch control",
            "iacs += (abs(sig[SIG_V1]) + abs(sig[SIG_V2]) + abs(sig[SIG_U2])) * dt",
            "iacs += (abs(sig[SIG_V1]) + abs(sig[SIG_V2])) * dt"),
     Mutant("rotor_floor_ignored", "a rotor's thrust is clipped at the top only",
-           "f_front = min(max(f_front, opt[OPT_F_MIN]), opt[OPT_F_MAX])", "f_front = min(f_front, opt[OPT_F_MAX])"),
+           "f_front = rotor_thrust(f_front, opt[OPT_F_MIN], opt[OPT_F_MAX])", "f_front = min(f_front, opt[OPT_F_MAX])"),
     Mutant("sampled_state_half_step", "the sampled controller's states advance by T_s / 2",
            "for j in range(Y_FILTER, n_state):\n                y[j] += dt * k1[j]",
            "for j in range(Y_FILTER, n_state):\n                y[j] += 0.5 * dt * k1[j]"),
     Mutant("torque_at_step_start", "the sampled plant's torques from the step's start, not its midpoint",
-           "tr, tp, ty = _torques(t + 0.5 * h, opt, dist_start, dist_mag)", "tr, tp, ty = _torques(t, opt, dist_start, dist_mag)"),
+           "tr, tp, ty = disturbance_torques(t + 0.5 * h, opt, dist_start, dist_mag)", "tr, tp, ty = disturbance_torques(t, opt, dist_start, dist_mag)"),
     Mutant("yaw_never_diverges", "a yaw angle beyond the limit no longer ends the run",
            "if abs(y[Y_EPS]) > limit or abs(y[Y_PSI]) > limit:", "if abs(y[Y_EPS]) > limit:"),
 )
@@ -96,9 +101,9 @@ def check_snippets(mutants: tuple[Mutant, ...]) -> None:
     """Every snippet occurs exactly once in the real tree, or stop naming the ones that do not."""
     problems = []
     for m in mutants:
-        count = (REPO / m.path).read_text().count(m.original)
+        count = sum(f.read_text().count(m.original) for f in (REPO / KERNEL).glob("*.py"))
         if count != 1:
-            problems.append(f"{m.name}: snippet found {count} times in {m.path}: {m.original!r}")
+            problems.append(f"{m.name}: snippet found {count} times in {KERNEL}/: {m.original!r}")
     if problems:
         raise SystemExit("kernel_mutants: the source changed, update MUTANTS:\n  " + "\n  ".join(problems))
 

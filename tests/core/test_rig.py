@@ -193,7 +193,7 @@ def _roll_step_at(start: float) -> Scenario:
 
 def test_a_torque_step_acts_over_a_plant_substep_when_it_starts_before_the_substeps_midpoint():
     """The sampled plant holds each substep's torque at the substep's midpoint (kernel
-    _plant_rk4_step): a step starting 0.4 ms into a 1 ms substep acts over all of it, one starting
+    plant_rk4_step): a step starting 0.4 ms into a 1 ms substep acts over all of it, one starting
     0.6 ms in only from the next substep, and any start before the midpoint is the same run."""
     options = options_for_profile("rig", {"t_final": 2.0})
     assert options.sampled and options.plant_substeps == 1 and options.disturbance_channel == "torque"

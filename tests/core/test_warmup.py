@@ -55,7 +55,8 @@ def run_cost(cache_dir: str) -> tuple[dict[str, Any], str]:
 
 
 # the recorded run, the cost and the population batch (the functions they call are compiled into them)
-ENTRY_POINTS = tuple(f"heli_core.kernel.{name}" for name in ("run_closed_loop", "closed_loop_cost", "population_costs"))
+ENTRY_POINTS = ("heli_core.kernel.loop.run_closed_loop", "heli_core.kernel.loop.closed_loop_cost",
+                "heli_core.kernel.population.population_costs")
 FRESH_WARM_UP = ("import json; from heli_core.warmup import warm_up; r = warm_up(); "
                  "print(json.dumps({'reached': r.compiled + r.loaded, 'dirs': r.cache_dirs}))")
 

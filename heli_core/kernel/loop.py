@@ -1,0 +1,322 @@
+"""The scalar closed loop: its right-hand side (references, the decoupling eqs. 4-9 with eq.
+6-7 corrected, the fuzzy or PID controller, the rotor limits, the plant), the continuous and
+sampled integrations, the recorded run, RMSE (eq. 19) and IACS (eq. 21) and the optimizers'
+cost of one candidate (closed_loop_cost) and of a batch row by row."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .layouts import (
+    C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, N_RULES, N_SIG, N_STATE_FUZZY, N_STATE_PID, OPT_CONTROLLER,
+    OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
+    OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
+    OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
+    RES_PEAK_BACK, RES_PEAK_FRONT, RES_ROWS, RES_SAMPLES, RES_SAT_BACK, RES_SAT_FRONT, RES_SIZE,
+    RES_T_END, SIG_DE_EPS, SIG_DE_PSI, SIG_DE_THETA, SIG_E_EPS, SIG_E_PSI, SIG_E_THETA, SIG_EPS,
+    SIG_EPS_D, SIG_FB, SIG_FB_DEMAND, SIG_FF, SIG_FF_DEMAND, SIG_PSI, SIG_PSI_D, SIG_T, SIG_THETA,
+    SIG_THETA_D, SIG_U1, SIG_U1_APPLIED, SIG_U2, SIG_U2_APPLIED, SIG_V1, SIG_V2, Y_CTRL, Y_DEPS, Y_DPSI,
+    Y_DTHETA, Y_EPS, Y_FILTER, Y_PSI, Y_THETA,
+)
+from .views import borrowed
+from .mathfn import cos_call
+from .decoupling import floored_cos, pitch_reference, thrust_sign, total_thrust
+from .pid import pid_output
+from .fuzzy import fuzzy_axis, pack_fuzzy_coef
+from .plant import apply_limits, plant_accelerations, plant_rk4_step, rotor_thrust
+from .scenario import reference, step_disturbances
+
+
+WEIGHT_LIMIT = 1e9  # an adaptive weight beyond this counts as divergence
+DIVERGED_COST = 100.0  # cost of a diverged run: DIVERGED_COST * (2 - t_fail / T)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
+                    opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray, dy: np.ndarray,
+                    sig: np.ndarray, phi: np.ndarray) -> None:
+    """State derivative dy and the signals sig at (t, y)."""
+    r_eps, dr_eps, r_psi, dr_psi = reference(t, opt)
+    eps = y[Y_EPS]
+    theta = y[Y_THETA]
+    psi = y[Y_PSI]
+    d_roll, d_pitch, d_yaw = step_disturbances(t, dist_start, dist_mag)
+    if opt[OPT_DIST_ANGLE] > 0.5:
+        eps_m = eps + d_roll
+        theta_m = theta + d_pitch
+        psi_m = psi + d_yaw
+        d_roll = 0.0
+        d_pitch = 0.0
+        d_yaw = 0.0
+    else:
+        eps_m = eps
+        theta_m = theta
+        psi_m = psi
+
+    # errors eq. 10
+    e_eps = eps_m - r_eps
+    de_eps = y[Y_DEPS] - dr_eps
+    e_psi = psi_m - r_psi
+    de_psi = y[Y_DPSI] - dr_psi
+
+    fuzzy = opt[OPT_CONTROLLER] < 0.5
+    k_role = int(opt[OPT_K_ROLE])
+    if fuzzy:
+        p12 = coef[C_P12]
+        p22 = coef[C_P22]
+        v1 = fuzzy_axis(e_eps, de_eps, coef[0], k_role, p12, p22, eta[0], C_GAMMA_EP,
+                         y, Y_CTRL, dy, coef, phi)
+        v2 = fuzzy_axis(e_psi, de_psi, coef[1], k_role, p12, p22, eta[1], C_GAMMA_EP,
+                         y, Y_CTRL + N_RULES, dy, coef, phi)
+    else:
+        v1 = pid_output(coef[0], coef[1], coef[2], e_eps, y[Y_CTRL], de_eps)
+        v2 = pid_output(coef[3], coef[4], coef[5], e_psi, y[Y_CTRL + 1], de_psi)
+        dy[Y_CTRL] = e_eps
+        dy[Y_CTRL + 1] = e_psi
+
+    # pitch reference eq. 9 on the cos(theta) > 0 branch, limited to +-pitch_limit
+    cos_eps = floored_cos(cos_call(eps_m))
+    sgn = thrust_sign(v1)
+    theta_d = pitch_reference(v1, v2, cos_eps, sgn, opt[OPT_PITCH_LIMIT])
+    if opt[OPT_PITCH_RATE_FILTERED] > 0.5:
+        dtheta_d = opt[OPT_FILTER_BW] * (theta_d - y[Y_FILTER])
+    else:
+        dtheta_d = 0.0
+    dy[Y_FILTER] = dtheta_d
+
+    e_theta = theta_m - theta_d
+    de_theta = y[Y_DTHETA] - dtheta_d
+    if fuzzy:
+        u2 = fuzzy_axis(e_theta, de_theta, coef[2], k_role, coef[C_P12], coef[C_P22], eta[2],
+                         C_GAMMA_T, y, Y_CTRL + 2 * N_RULES, dy, coef, phi)
+    else:
+        u2 = pid_output(coef[6], coef[7], coef[8], e_theta, y[Y_CTRL + 2], de_theta)
+        dy[Y_CTRL + 2] = e_theta
+
+    # corrected eq. 6-7: u1^2 = v1^2 + v2^2 / cos^2(eps), sign(u1) = sign(v1)
+    u1 = total_thrust(v1, v2, cos_eps, sgn)
+
+    # actuators: each rotor's thrust clipped to its range, u1, u2 recomputed from the clipped forces
+    f_front = 0.5 * (u1 + u2)
+    f_back = 0.5 * (u1 - u2)
+    sig[SIG_FF_DEMAND] = f_front
+    sig[SIG_FB_DEMAND] = f_back
+    if opt[OPT_ROTOR_LIMITS_ON] > 0.5:
+        f_front = rotor_thrust(f_front, opt[OPT_F_MIN], opt[OPT_F_MAX])
+        f_back = rotor_thrust(f_back, opt[OPT_F_MIN], opt[OPT_F_MAX])
+        u1_applied = f_front + f_back
+        u2_applied = f_front - f_back
+    else:
+        u1_applied = u1
+        u2_applied = u2
+    sig[SIG_FF] = f_front
+    sig[SIG_FB] = f_back
+    sig[SIG_U1_APPLIED] = u1_applied
+    sig[SIG_U2_APPLIED] = u2_applied
+
+    if opt[OPT_SAMPLED] < 0.5:  # a sampled loop integrates the plant on its own (plant_rk4_step)
+        dd_eps, dd_theta, dd_psi = plant_accelerations(eps, theta, u1_applied, u2_applied, plant,
+                                                       d_roll, d_pitch, d_yaw)
+        dy[Y_EPS] = y[Y_DEPS]
+        dy[Y_DEPS] = dd_eps
+        dy[Y_THETA] = y[Y_DTHETA]
+        dy[Y_DTHETA] = dd_theta
+        dy[Y_PSI] = y[Y_DPSI]
+        dy[Y_DPSI] = dd_psi
+
+    sig[SIG_T] = t
+    sig[SIG_EPS] = eps
+    sig[SIG_THETA] = theta
+    sig[SIG_PSI] = psi
+    sig[SIG_EPS_D] = r_eps
+    sig[SIG_THETA_D] = theta_d
+    sig[SIG_PSI_D] = r_psi
+    sig[SIG_E_EPS] = e_eps
+    sig[SIG_E_THETA] = e_theta
+    sig[SIG_E_PSI] = e_psi
+    sig[SIG_V1] = v1
+    sig[SIG_V2] = v2
+    sig[SIG_U1] = u1
+    sig[SIG_U2] = u2
+    sig[SIG_DE_EPS] = de_eps
+    sig[SIG_DE_THETA] = de_theta
+    sig[SIG_DE_PSI] = de_psi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _diverged(y: np.ndarray, opt: np.ndarray) -> bool:
+    limit = opt[OPT_DIVERGENCE_ANGLE]
+    for i in range(y.shape[0]):
+        if not math.isfinite(y[i]):
+            return True
+    if abs(y[Y_EPS]) > limit or abs(y[Y_PSI]) > limit:
+        return True
+    for i in range(Y_CTRL, y.shape[0]):
+        if abs(y[i]) > WEIGHT_LIMIT:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _record_row(out: np.ndarray, row: int, sig: np.ndarray, y: np.ndarray, n_state: int) -> None:
+    for j in range(N_SIG):
+        out[row, j] = sig[j]
+    for j in range(Y_CTRL, n_state):
+        out[row, N_SIG + j - Y_CTRL] = y[j]
+
+
+@njit(cache=True, error_model="numpy")
+def run_closed_loop(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                    dist_start: np.ndarray, dist_mag: np.ndarray, record: bool,
+                    out: np.ndarray, record_stride: int = 1) -> np.ndarray:
+    """Run the closed loop from rest; return the RES_* vector (cost, IACS, samples, diverged,
+    t_end, rows, saturated fraction of each rotor, peak demanded thrust of each rotor).
+
+    The loop is sampled at t_k = k OPT_DT, k = 0..OPT_N_STEPS; RMSE, IACS and the actuator
+    figures use every sample. With ``record`` the signals and controller states of every
+    ``record_stride``-th sample (and of the last one) go into ``out`` (at least
+    n_steps // record_stride + 2 rows of N_SIG + n_state - Y_CTRL); otherwise ``out`` is not
+    touched. A diverged run stops at once; its cost slot holds the penalty.
+
+    Continuous controller (OPT_SAMPLED = 0): controller and plant are one ODE, integrated by
+    RK4 (or Euler) with step OPT_DT. Sampled controller: at each t_k the controller computes
+    u1, u2 from the measured state, they are held (zero-order hold) while the plant alone is
+    integrated by OPT_SUBSTEPS RK4 steps to t_k+1, and the controller's own states (filter,
+    adaptive weights or PID integrals) take one forward-Euler step of OPT_DT.
+    """
+    n_state = N_STATE_FUZZY if opt[OPT_CONTROLLER] < 0.5 else N_STATE_PID
+    state = np.zeros((6, n_state))  # y, k1..k4, ytmp
+    signals = np.zeros((2, N_SIG))  # sig, scratch
+    phi = np.zeros(N_RULES)
+    return _integrate(coef, plant, eta, opt, dist_start, dist_mag, record, out, record_stride, state, signals, phi)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+               dist_start: np.ndarray, dist_mag: np.ndarray, record: bool, out: np.ndarray,
+               record_stride: int, state: np.ndarray, signals: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """run_closed_loop's loop, on borrowed views of its arguments (see borrowed) and of the
+    scratch arrays it allocated (state: y, k1..k4, ytmp; signals: sig, scratch; phi)."""
+    coef, plant, eta, opt = borrowed(coef), borrowed(plant), borrowed(eta), borrowed(opt)
+    dist_start, dist_mag, out = borrowed(dist_start), borrowed(dist_mag), borrowed(out)
+    state, signals, phi = borrowed(state), borrowed(signals), borrowed(phi)
+    y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
+    sig, scratch = signals[0], signals[1]
+    dt = opt[OPT_DT]
+    n = int(opt[OPT_N_STEPS])
+    n_state = y.shape[0]
+    sampled = opt[OPT_SAMPLED] > 0.5
+    rk4 = opt[OPT_RK4] > 0.5
+    substeps = max(1, int(opt[OPT_SUBSTEPS]))
+    sum_sq = 0.0
+    iacs = 0.0
+    samples = 0
+    held = 0
+    sat_front = 0
+    sat_back = 0
+    peak_front = 0.0
+    peak_back = 0.0
+    diverged = False
+    t_end = n * dt
+    rows = 0
+    for k in range(n + 1):
+        t = k * dt
+        # k1 holds the derivative at (t_k, y_k); for the sampled loop only its controller part
+        # is used, and sig holds the signals the controller outputs at t_k
+        closed_loop_rhs(t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+        sum_sq += sig[SIG_E_EPS] ** 2 + sig[SIG_E_THETA] ** 2 + sig[SIG_E_PSI] ** 2
+        samples += 1
+        if record and (k % record_stride == 0 or k == n):
+            _record_row(out, rows, sig, y, n_state)
+            rows += 1
+        if k == n:
+            break
+        iacs += (abs(sig[SIG_V1]) + abs(sig[SIG_V2]) + abs(sig[SIG_U2])) * dt
+        held += 1  # samples whose inputs were applied (the last one, at T, is not)
+        if sig[SIG_FF] != sig[SIG_FF_DEMAND]:
+            sat_front += 1
+        if sig[SIG_FB] != sig[SIG_FB_DEMAND]:
+            sat_back += 1
+        peak_front = max(peak_front, abs(sig[SIG_FF_DEMAND]))
+        peak_back = max(peak_back, abs(sig[SIG_FB_DEMAND]))
+        if sampled:
+            u1 = sig[SIG_U1_APPLIED]
+            u2 = sig[SIG_U2_APPLIED]
+            h = dt / substeps
+            for m in range(substeps):
+                plant_rk4_step(y, t + m * h, h, u1, u2, plant, opt, dist_start, dist_mag)
+                apply_limits(y, opt)
+            for j in range(Y_FILTER, n_state):
+                y[j] += dt * k1[j]
+        elif rk4:
+            h = 0.5 * dt
+            for j in range(n_state):
+                ytmp[j] = y[j] + h * k1[j]
+            closed_loop_rhs(t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k2, scratch, phi)
+            for j in range(n_state):
+                ytmp[j] = y[j] + h * k2[j]
+            closed_loop_rhs(t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k3, scratch, phi)
+            for j in range(n_state):
+                ytmp[j] = y[j] + dt * k3[j]
+            closed_loop_rhs(t + dt, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k4, scratch, phi)
+            for j in range(n_state):
+                y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            apply_limits(y, opt)
+        else:
+            for j in range(n_state):
+                y[j] += dt * k1[j]
+            apply_limits(y, opt)
+        if _diverged(y, opt):
+            diverged = True
+            t_end = (k + 1) * dt
+            break
+    res = np.zeros(RES_SIZE)
+    res[RES_ROWS] = rows
+    if diverged:
+        res[RES_COST] = DIVERGED_COST * (2.0 - t_end / (n * dt))
+    else:
+        res[RES_COST] = math.sqrt(sum_sq / samples)
+    res[RES_IACS] = iacs
+    res[RES_SAMPLES] = samples
+    res[RES_DIVERGED] = 1.0 if diverged else 0.0
+    res[RES_T_END] = t_end
+    res[RES_SAT_FRONT] = sat_front / max(held, 1)
+    res[RES_SAT_BACK] = sat_back / max(held, 1)
+    res[RES_PEAK_FRONT] = peak_front
+    res[RES_PEAK_BACK] = peak_back
+    return res
+
+
+@njit(cache=True, error_model="numpy")
+def closed_loop_cost(x: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                     dist_start: np.ndarray, dist_mag: np.ndarray) -> float:
+    """RMSE (or the divergence penalty), plus OPT_EFFORT_WEIGHT * IACS / T when that weight is
+    positive, of one parameter vector: the optimizers' cost.
+
+    ``x`` is the 25-parameter fuzzy vector, or the 9 PID gains when opt selects the PID.
+    """
+    if opt[OPT_CONTROLLER] < 0.5:
+        coef = pack_fuzzy_coef(x, opt[OPT_LYAP_Q])
+    else:
+        coef = x.copy()
+    dummy = np.empty((1, 1))
+    res = run_closed_loop(coef, plant, eta, opt, dist_start, dist_mag, False, dummy)
+    weight = opt[OPT_EFFORT_WEIGHT]
+    if weight > 0.0:  # J = RMSE + lambda IACS / T (IACS up to t_fail for a diverged run)
+        return res[RES_COST] + weight * res[RES_IACS] / (opt[OPT_N_STEPS] * opt[OPT_DT])
+    return res[RES_COST]
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def closed_loop_cost_batch(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                           dist_start: np.ndarray, dist_mag: np.ndarray) -> np.ndarray:
+    """closed_loop_cost of every row of X, one row at a time, rows spread over the cores: the
+    reference for population_costs, which the service and the CLI use."""
+    n = X.shape[0]
+    costs = np.empty(n)
+    for i in prange(n):
+        costs[i] = closed_loop_cost(X[i], plant, eta, opt, dist_start, dist_mag)
+    return costs

@@ -1,0 +1,422 @@
+"""The population, lane by lane: closed_loop_cost of many candidates stepped together."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .layouts import (
+    C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
+    OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
+    OPT_F_MIN, OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
+    OPT_PITCH_RATE_FILTERED, OPT_RK4, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW,
+    OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, Y_CTRL, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS, Y_FILTER,
+    Y_PSI, Y_THETA,
+)
+from .views import borrowed
+from .mathfn import cos_poly, exp_poly
+from .decoupling import floored_cos, pitch_reference_inline, thrust_sign, total_thrust
+from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, pack_fuzzy_coef
+from .plant import accelerations_inline, plant_rk4, rotor_thrust
+from .scenario import disturbance_torques, reference, step_disturbances
+from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost
+
+
+# --- the population, lane by lane ----------------------------------------------------------
+# Why: one candidate's closed loop is a chain of dependent scalar operations, and timing variants
+# showed nothing left to take out of it (docs/BENCHMARKS.md). A population has no such chain
+# across candidates: here every quantity is a row of an array with one lane per candidate, every
+# loop runs over the lanes, and LLVM vectorizes those loops (the functions above are arithmetic
+# only, so they vectorize too). The operations and their order are those of run_closed_loop,
+# lane by lane, so a candidate's cost is bit-for-bit the one closed_loop_cost gives
+# (tests/core/test_kernel_population.py). A candidate that diverges leaves the lanes at once (its
+# column swapped with the last live one), as the scalar loop stops. Covers the fuzzy controller
+# with the continuous RK4 loop or the sampled loop; the PID and the explicit-Euler loop go
+# through the scalar kernel, row by row.
+
+MAX_LANES = 64  # candidates stepped together by one thread; a larger population is split
+MIN_BLOCK_ROWS = 12  # fewer candidates per thread than this go one at a time: a block is padded to
+# 16 lanes, and 16 lanes cost what about 8 single simulations cost (docs/BENCHMARKS.md)
+LANE_MULTIPLE = 16  # lanes are padded to a multiple of this: LLVM's vector loop body takes whole
+# multiples of its width times its interleave and leaves the rest to a scalar remainder, which
+# with these functions is about three times slower per lane (measured: 30 lanes 3.22 ms on the
+# rig, 32 lanes 3.01 ms, before padding; our reading: 16 of the 30 ran vectorized)
+
+# rows of the per-lane signal array
+(L_E_EPS, L_E_THETA, L_E_PSI, L_V1, L_V2, L_U2, L_U1A, L_U2A, L_X1, L_X2, L_S, L_COS, L_SGN, L_EPSM,
+ L_DE_EPS, L_DE_PSI, L_DE_THETA) = range(17)
+N_LSIG = 17
+W_PHI = 0  # rows of fuzzy_costs_lanes's work array: the rules' strengths, their max and sum, the cost's sums
+W_SUMS = W_PHI + N_RULES + 2
+N_WORK = W_SUMS + 2
+FINITE_MAX = 1.7976931348623157e308
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _axis_lanes(n: int, coef: np.ndarray, sig: np.ndarray, gamma_off: int, w_off: int, y: np.ndarray,
+                dy: np.ndarray, phi: np.ndarray, k_role: int, eta: float, out_row: int, k_row: int) -> None:
+    """fuzzy_axis and fuzzy_firing for every lane: inputs sig[L_X1], sig[L_X2] (scaled
+    and clamped), s = p12 e + p22 de in sig[L_S]; output into sig[out_row], weight rates into dy.
+    phi holds the N_RULES strengths, then their max and their sum, a row each. A loop over the
+    lanes per rule and stage: LLVM vectorizes these (a single loop over the lanes with the rules
+    inside it does not vectorize, and is twice as slow)."""
+    x1 = sig[L_X1]
+    x2 = sig[L_X2]
+    zmax = phi[N_RULES]
+    total = phi[N_RULES + 1]
+    for j in range(n):
+        zmax[j] = -np.inf
+        total[j] = 0.0
+    for i in range(N_RULES):
+        c = coef[C_CE + i]
+        d = coef[C_CDE + i]
+        p = phi[i]
+        for j in range(n):
+            z = x1[j] * c[j] + x2[j] * d[j] - 0.5 * (c[j] * c[j] + d[j] * d[j])
+            p[j] = z
+            zmax[j] = z if z > zmax[j] else zmax[j]
+    for i in range(N_RULES):
+        p = phi[i]
+        for j in range(n):
+            gap = p[j] - zmax[j]
+            fires = gap > FIRING_CUTOFF
+            e = exp_poly(gap if fires else FIRING_CUTOFF)
+            e = e if fires else 0.0
+            p[j] = e
+            total[j] += e
+    out = sig[out_row]
+    s = sig[L_S]
+    for j in range(n):
+        out[j] = 0.0
+        total[j] = 1.0 / total[j]
+    for i in range(N_RULES):
+        p = phi[i]
+        w = y[w_off + i]
+        dw = dy[w_off + i]
+        g = coef[gamma_off + i]
+        for j in range(n):
+            ph = p[j] * total[j]
+            out[j] += ph * w[j]
+            dw[j] = -g[j] * ph * eta * s[j]
+    kk = coef[k_row]
+    if k_role == 1:
+        for j in range(n):
+            out[j] *= kk[j]
+    elif k_role == 2:
+        for j in range(n):
+            out[j] -= kk[j] * s[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _inputs_lanes(n: int, e: np.ndarray, de: np.ndarray, k: np.ndarray, p12: np.ndarray, p22: np.ndarray,
+                  k_role: int, x1: np.ndarray, x2: np.ndarray, s: np.ndarray) -> None:
+    """One axis's fuzzy inputs (scaled by K for k_role 0, clamped as fuzzy_firing clamps) and
+    its s = p12 e + p22 de, lane by lane."""
+    for j in range(n):
+        if k_role == 0:
+            xa = k[j] * e[j]
+            xb = k[j] * de[j]
+        else:
+            xa = e[j]
+            xb = de[j]
+        x1[j] = min(max(xa, -INPUT_CLAMP), INPUT_CLAMP)
+        x2[j] = min(max(xb, -INPUT_CLAMP), INPUT_CLAMP)
+        s[j] = p12[j] * e[j] + p22[j] * de[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
+               opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray, dy: np.ndarray, sig: np.ndarray,
+               phi: np.ndarray) -> None:
+    """closed_loop_rhs (fuzzy) for every lane: dy, and the signals the cost needs in sig."""
+    r_eps, dr_eps, r_psi, dr_psi = reference(t, opt)
+    d_roll, d_pitch, d_yaw = step_disturbances(t, dist_start, dist_mag)
+    on_angles = opt[OPT_DIST_ANGLE] > 0.5
+    a_roll, a_pitch, a_yaw = d_roll, d_pitch, d_yaw
+    if on_angles:
+        d_roll = 0.0
+        d_pitch = 0.0
+        d_yaw = 0.0
+    k_role = int(opt[OPT_K_ROLE])
+    eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
+    e_eps, de_eps, e_psi, de_psi = sig[L_E_EPS], sig[L_DE_EPS], sig[L_E_PSI], sig[L_DE_PSI]
+    eps_m = sig[L_EPSM]
+    x1, x2, s = sig[L_X1], sig[L_X2], sig[L_S]
+    k_eps, k_psi, k_theta, p12, p22 = coef[0], coef[1], coef[2], coef[C_P12], coef[C_P22]
+    for j in range(n):
+        em = eps[j] + a_roll if on_angles else eps[j]
+        pm = psi[j] + a_yaw if on_angles else psi[j]
+        e_eps[j] = em - r_eps
+        de_eps[j] = deps[j] - dr_eps
+        e_psi[j] = pm - r_psi
+        de_psi[j] = dpsi[j] - dr_psi
+        eps_m[j] = em
+    _inputs_lanes(n, e_eps, de_eps, k_eps, p12, p22, k_role, x1, x2, s)
+    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL, y, dy, phi, k_role, eta[0], L_V1, 0)
+    _inputs_lanes(n, e_psi, de_psi, k_psi, p12, p22, k_role, x1, x2, s)
+    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL + N_RULES, y, dy, phi, k_role, eta[1], L_V2, 1)
+    # pitch reference, eq. 9
+    v1, v2 = sig[L_V1], sig[L_V2]
+    lim = opt[OPT_PITCH_LIMIT]
+    filtered = opt[OPT_PITCH_RATE_FILTERED] > 0.5
+    bw = opt[OPT_FILTER_BW]
+    e_theta, de_theta, cos_l, sgn_l = sig[L_E_THETA], sig[L_DE_THETA], sig[L_COS], sig[L_SGN]
+    z_filter, dz_filter = y[Y_FILTER], dy[Y_FILTER]
+    for j in range(n):
+        cos_eps = floored_cos(cos_poly(eps_m[j]))
+        sgn = thrust_sign(v1[j])
+        theta_d = pitch_reference_inline(v1[j], v2[j], cos_eps, sgn, lim)
+        dtheta_d = bw * (theta_d - z_filter[j]) if filtered else 0.0
+        dz_filter[j] = dtheta_d
+        thm = theta[j] + a_pitch if on_angles else theta[j]
+        e_theta[j] = thm - theta_d
+        de_theta[j] = dtheta[j] - dtheta_d
+        cos_l[j] = cos_eps
+        sgn_l[j] = sgn
+    _inputs_lanes(n, e_theta, de_theta, k_theta, p12, p22, k_role, x1, x2, s)
+    _axis_lanes(n, coef, sig, C_GAMMA_T, Y_CTRL + 2 * N_RULES, y, dy, phi, k_role, eta[2], L_U2, 2)
+    # corrected eq. 6-7 and the rotors
+    u2l, u1a, u2a = sig[L_U2], sig[L_U1A], sig[L_U2A]
+    clip = opt[OPT_ROTOR_LIMITS_ON] > 0.5
+    f_min = opt[OPT_F_MIN]
+    f_max = opt[OPT_F_MAX]
+    for j in range(n):
+        u1 = total_thrust(v1[j], v2[j], cos_l[j], sgn_l[j])
+        u2 = u2l[j]
+        if clip:
+            f_front = rotor_thrust(0.5 * (u1 + u2), f_min, f_max)
+            f_back = rotor_thrust(0.5 * (u1 - u2), f_min, f_max)
+            u1a[j] = f_front + f_back
+            u2a[j] = f_front - f_back
+        else:
+            u1a[j] = u1
+            u2a[j] = u2
+    if opt[OPT_SAMPLED] < 0.5:
+        dd_e, dd_t, dd_p = dy[Y_DEPS], dy[Y_DTHETA], dy[Y_DPSI]
+        d_e, d_t, d_p = dy[Y_EPS], dy[Y_THETA], dy[Y_PSI]
+        _accelerations_lanes(n, eps, theta, u1a, u2a, plant, d_roll, d_pitch, d_yaw, dd_e, dd_t, dd_p)
+        for j in range(n):
+            d_e[j] = deps[j]
+            d_t[j] = dtheta[j]
+            d_p[j] = dpsi[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accelerations_lanes(n: int, eps: np.ndarray, theta: np.ndarray, u1: np.ndarray, u2: np.ndarray,
+                         plant: np.ndarray, torque_roll: float, torque_pitch: float, torque_yaw: float,
+                         dd_eps: np.ndarray, dd_theta: np.ndarray, dd_psi: np.ndarray) -> None:
+    """plant_accelerations (eq. 1) for every lane."""
+    for j in range(n):
+        dd_eps[j], dd_theta[j], dd_psi[j] = accelerations_inline(eps[j], theta[j], u1[j], u2[j], plant,
+                                                                  torque_roll, torque_pitch, torque_yaw)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _plant_rk4_lanes(n: int, y: np.ndarray, t: float, h: float, u1: np.ndarray, u2: np.ndarray,
+                     plant: np.ndarray, opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray) -> None:
+    """plant_rk4_step for every lane: one loop over the lanes, plant_rk4 inside it."""
+    torque_roll, torque_pitch, torque_yaw = disturbance_torques(t + 0.5 * h, opt, dist_start, dist_mag)
+    eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
+    for j in range(n):
+        eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j] = plant_rk4(
+            eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, u1[j], u2[j], plant,
+            torque_roll, torque_pitch, torque_yaw)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _limits_lanes(n: int, y: np.ndarray, opt: np.ndarray) -> None:
+    """apply_limits for every lane, as selects."""
+    lim = opt[OPT_PITCH_LIMIT]
+    theta, dtheta = y[Y_THETA], y[Y_DTHETA]
+    for j in range(n):
+        theta[j], dtheta[j] = _limited(theta[j], dtheta[j], -lim, lim)
+    if opt[OPT_ROLL_LIMIT_ON] > 0.5:
+        bottom = opt[OPT_ROLL_LOW]
+        top = opt[OPT_ROLL_HIGH]
+        eps, deps = y[Y_EPS], y[Y_DEPS]
+        for j in range(n):
+            eps[j], deps[j] = _limited(eps[j], deps[j], bottom, top)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _limited(angle: float, rate: float, bottom: float, top: float) -> tuple[float, float]:
+    """apply_limits's limited integrator on one angle and its rate, branch-free: the angle
+    clamped to [bottom, top] (top first, as there), the outward rate zeroed."""
+    high = angle > top
+    low = (angle < bottom) & (not high)
+    return (top if high else (bottom if low else angle),
+            0.0 if (high & (rate > 0.0)) | (low & (rate < 0.0)) else rate)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _any_diverged(n: int, y: np.ndarray, limit: float, bad: np.ndarray) -> bool:
+    """_diverged of every lane into bad (the same test, written so that it vectorizes:
+    not (|v| <= bound) is true for NaN too); whether any lane diverged."""
+    count = 0
+    for j in range(n):
+        b = (not (abs(y[Y_EPS, j]) <= limit)) | (not (abs(y[Y_PSI, j]) <= limit))
+        for r in range(Y_CTRL):
+            b |= not (abs(y[r, j]) <= FINITE_MAX)
+        for r in range(Y_CTRL, N_STATE_FUZZY):
+            b |= not (abs(y[r, j]) <= WEIGHT_LIMIT)
+        bad[j] = b
+        count += b
+    return count > 0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _swap_columns(a: np.ndarray, i: int, j: int) -> None:
+    for r in range(a.shape[0]):
+        tmp = a[r, i]
+        a[r, i] = a[r, j]
+        a[r, j] = tmp
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                      dist_start: np.ndarray, dist_mag: np.ndarray) -> np.ndarray:
+    """closed_loop_cost of every row of X (25-parameter fuzzy vectors; continuous RK4 or
+    sampled loop), all rows stepped together on this thread.
+
+    The lanes are padded to a multiple of LANE_MULTIPLE with copies of the first row, and the
+    loops run over the live lanes rounded up to that multiple: padding and diverged lanes (swapped
+    behind the live ones) are computed along and never read."""
+    rows = X.shape[0]
+    lanes = _padded(rows)
+    q = opt[OPT_LYAP_Q]
+    coef = np.empty((COEF_FUZZY_SIZE, lanes))
+    for j in range(lanes):
+        c = pack_fuzzy_coef(X[j if j < rows else 0], q)
+        for r in range(COEF_FUZZY_SIZE):
+            coef[r, j] = c[r]
+    state = np.zeros((6, N_STATE_FUZZY, lanes))  # y, k1..k4, ytmp
+    signals = np.zeros((2, N_LSIG, lanes))  # sig, scratch
+    work = np.zeros((N_WORK, lanes))  # phi (with its max and sum), sums
+    bad = np.zeros(lanes, dtype=np.bool_)
+    row = np.arange(lanes)  # row of X in each lane (padding lanes: rows >= X.shape[0])
+    out = np.empty(lanes)
+    _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out)
+    return out[:rows].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                dist_start: np.ndarray, dist_mag: np.ndarray, state: np.ndarray, signals: np.ndarray,
+                work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray) -> None:
+    """fuzzy_costs_lanes's loop, on borrowed views of the arrays it allocated (see borrowed:
+    here the dozens of row views a step takes would each cost an atomic reference count)."""
+    coef, plant, eta, opt = borrowed(coef), borrowed(plant), borrowed(eta), borrowed(opt)
+    dist_start, dist_mag, state, signals = borrowed(dist_start), borrowed(dist_mag), borrowed(state), borrowed(signals)
+    work, bad, row, out = borrowed(work), borrowed(bad), borrowed(row), borrowed(out)
+    y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
+    sig, scratch_sig = signals[0], signals[1]
+    phi = work[W_PHI:W_SUMS]
+    sums = work[W_SUMS:W_SUMS + 2]  # sum of squared errors, IACS
+    dt = opt[OPT_DT]
+    n_steps = int(opt[OPT_N_STEPS])
+    sampled = opt[OPT_SAMPLED] > 0.5
+    substeps = max(1, int(opt[OPT_SUBSTEPS]))
+    limit = opt[OPT_DIVERGENCE_ANGLE]
+    t_final = n_steps * dt
+    weight = opt[OPT_EFFORT_WEIGHT]
+    n = rows  # live lanes: 0..n-1
+    for k in range(n_steps + 1):
+        width = _padded(n)  # lanes computed: the live ones and up to LANE_MULTIPLE - 1 more
+        t = k * dt
+        _rhs_lanes(width, t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+        sum_sq, iacs = sums[0], sums[1]
+        e_eps, e_theta, e_psi = sig[L_E_EPS], sig[L_E_THETA], sig[L_E_PSI]
+        for j in range(width):
+            sum_sq[j] += e_eps[j] ** 2 + e_theta[j] ** 2 + e_psi[j] ** 2
+        if k == n_steps:
+            break
+        v1, v2, u2 = sig[L_V1], sig[L_V2], sig[L_U2]
+        for j in range(width):
+            iacs[j] += (abs(v1[j]) + abs(v2[j]) + abs(u2[j])) * dt
+        if sampled:
+            h = dt / substeps
+            for m in range(substeps):
+                _plant_rk4_lanes(width, y, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt, dist_start, dist_mag)
+                _limits_lanes(width, y, opt)
+            for j in range(width):
+                for r in range(Y_FILTER, N_STATE_FUZZY):
+                    y[r, j] += dt * k1[r, j]
+        else:
+            h = 0.5 * dt
+            _stage(width, ytmp, y, h, k1)
+            _rhs_lanes(width, t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k2, scratch_sig, phi)
+            _stage(width, ytmp, y, h, k2)
+            _rhs_lanes(width, t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k3, scratch_sig, phi)
+            _stage(width, ytmp, y, dt, k3)
+            _rhs_lanes(width, t + dt, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k4, scratch_sig, phi)
+            for j in range(width):
+                for r in range(N_STATE_FUZZY):
+                    y[r, j] += dt / 6.0 * (k1[r, j] + 2.0 * k2[r, j] + 2.0 * k3[r, j] + k4[r, j])
+            _limits_lanes(width, y, opt)
+        if _any_diverged(n, y, limit, bad):
+            j = 0
+            while j < n:
+                if bad[j]:
+                    t_end = (k + 1) * dt
+                    cost = DIVERGED_COST * (2.0 - t_end / t_final)
+                    out[row[j]] = cost + weight * sums[1, j] / t_final if weight > 0.0 else cost
+                    n -= 1
+                    if j != n:
+                        _swap_columns(y, j, n)
+                        _swap_columns(coef, j, n)
+                        _swap_columns(sums, j, n)
+                        bad[j] = bad[n]
+                        moved = row[j]
+                        row[j] = row[n]
+                        row[n] = moved
+                    continue
+                j += 1
+            if n == 0:
+                break
+    for j in range(n):
+        rmse = math.sqrt(sums[0, j] / (n_steps + 1))
+        out[row[j]] = rmse + weight * sums[1, j] / t_final if weight > 0.0 else rmse
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _padded(n: int) -> int:
+    """n rounded up to a multiple of LANE_MULTIPLE."""
+    return (n + LANE_MULTIPLE - 1) // LANE_MULTIPLE * LANE_MULTIPLE
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stage(n: int, ytmp: np.ndarray, y: np.ndarray, h: float, k: np.ndarray) -> None:
+    """An RK4 stage's state, y + h k, for every lane."""
+    for j in range(n):
+        for r in range(N_STATE_FUZZY):
+            ytmp[r, j] = y[r, j] + h * k[r, j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def lanes_apply(opt: np.ndarray, rows: int = MIN_BLOCK_ROWS) -> bool:
+    """Whether population_costs steps a population of ``rows`` lane by lane for these options."""
+    return opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5) and rows >= MIN_BLOCK_ROWS
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                     dist_start: np.ndarray, dist_mag: np.ndarray, threads: int) -> np.ndarray:
+    """closed_loop_cost of every row of X, bit-for-bit, spread over numba's threads: the fuzzy
+    controller's continuous RK4 and sampled loops in blocks of lanes (one block per thread,
+    ``threads`` = numba.get_num_threads(), MIN_BLOCK_ROWS to MAX_LANES candidates a block),
+    anything else, and a population too small for a block, row by row. (The thread count is an
+    argument: read inside, it keeps numba from caching.)"""
+    n = X.shape[0]
+    costs = np.empty(n)
+    if not lanes_apply(opt, n):
+        for i in prange(n):
+            costs[i] = closed_loop_cost(X[i], plant, eta, opt, dist_start, dist_mag)
+        return costs
+    blocks = max(min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
+    for b in prange(blocks):
+        lo = b * n // blocks
+        hi = (b + 1) * n // blocks
+        costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], plant, eta, opt, dist_start, dist_mag)
+    return costs
