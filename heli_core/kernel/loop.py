@@ -303,7 +303,10 @@ def closed_loop_cost(x: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
     else:
         coef = x.copy()
     dummy = np.empty((1, 1))
-    res = run_closed_loop(coef, plant, eta, opt, dist_start, dist_mag, False, dummy)
+    # record and record_stride as run-time values (np.bool_, np.int64), the types simulate()'s call
+    # from Python has: a literal False or 1 here is a type of its own to numba, which compiled
+    # run_closed_loop and _integrate (the largest compile) a second time for it
+    res = run_closed_loop(coef, plant, eta, opt, dist_start, dist_mag, np.bool_(False), dummy, np.int64(1))
     weight = opt[OPT_EFFORT_WEIGHT]
     if weight > 0.0:  # J = RMSE + lambda IACS / T (IACS up to t_fail for a diverged run)
         return res[RES_COST] + weight * res[RES_IACS] / (opt[OPT_N_STEPS] * opt[OPT_DT])
