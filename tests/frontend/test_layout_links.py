@@ -383,9 +383,17 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
     contexts = [browser.new_context(viewport={"width": 1280, "height": 800}) for _ in range(2)]
     replaced = "() => document.querySelector('#viewer-status').textContent.includes('Another browser replaced')"
     showing = "() => document.querySelector('#viewer-status').textContent.startsWith('Showing')"
+
+    def scene_up(pg) -> None:
+        """The embedded viser page has loaded and drawn its canvas. Its bundle runs on the page's
+        own main thread (same origin), WebGL on SwiftShader on the CPU: on a loaded 2-core machine
+        that took more than the 30 s of a default wait (tools/browser_soak.sh, docs/TESTING.md)."""
+        pg.frame_locator("#viewer-frame").locator("canvas").first.wait_for(state="attached")
+
     try:
         for context in contexts:
             pg = context.new_page()
+            pg.set_default_timeout(90_000)  # as the other tests of the 3D scene (tests/viewer)
             pg.goto(base_url + "#/tune")
             pg.wait_for_selector("body[data-ready=true]")
             pg.wait_for_function("() => window.__heliTiming.draws >= 1")
@@ -395,22 +403,24 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
         # SwiftShader, on the CPU) can take longer than a click's timeout to take the input.
         first.click("#t-3d")
         first.wait_for_function(showing)
+        scene_up(first)
         first.evaluate("location.hash = '#/tune'")  # its 3D tab's poll stops
         first.wait_for_selector("#panel-viewer", state="hidden")
         second.click("#t-3d")
         second.wait_for_function(showing)
+        scene_up(second)
         names = [pg.evaluate("sessionStorage.getItem('helitune.viewerTab')") for pg in pages]
         assert names[0] != names[1]
         assert f"replaced the run {names[0]} loaded at" in second.inner_text("#viewer-status")
         # polled on a timer: a page behind may draw no animation frame
-        first.wait_for_function(replaced, polling=200, timeout=10_000)
+        first.wait_for_function(replaced, polling=200)
         assert f"loaded by {names[1]}" in first.evaluate("document.querySelector('#viewer-status').textContent")
         assert not second.evaluate(replaced)
         # the other way round, the replaced browser on the 3D tab
         first.click("#t-3d")
         first.wait_for_function(showing)
         assert f"replaced the run {names[1]} loaded at" in first.inner_text("#viewer-status")
-        second.wait_for_function(replaced, polling=200, timeout=10_000)
+        second.wait_for_function(replaced, polling=200)
         assert f"loaded by {names[0]}" in second.evaluate("document.querySelector('#viewer-status').textContent")
     finally:
         for context in contexts:
