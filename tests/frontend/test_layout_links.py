@@ -384,31 +384,30 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
     replaced = "() => document.querySelector('#viewer-status').textContent.includes('Another browser replaced')"
     showing = "() => document.querySelector('#viewer-status').textContent.startsWith('Showing')"
 
-    def scene_up(pg) -> None:
-        """The embedded viser page has loaded and drawn its canvas. Its bundle runs on the page's
-        own main thread (same origin), WebGL on SwiftShader on the CPU: on a loaded 2-core machine
-        that took more than the 30 s of a default wait (tools/browser_soak.sh, docs/TESTING.md)."""
-        pg.frame_locator("#viewer-frame").locator("canvas").first.wait_for(state="attached")
-
+    # The embedded viser page is not what this test is about (tests/viewer covers it) and is the
+    # heaviest thing a page can hold: its bundle runs on the dashboard's own main thread (same
+    # origin) and its WebGL on SwiftShader, on the CPU. Two of them on a loaded 2-core machine
+    # starved the pages past any wait (tools/browser_soak.sh; docs/TESTING.md), so here the frame
+    # gets an empty page; the loads, the status lines and the push are the real service's.
+    for context in contexts:
+        context.route(re.compile(r".*/viewer/(\?.*)?$"), lambda route: route.fulfill(
+            status=200, content_type="text/html", body="<!doctype html><title>3D view (not loaded here)</title>"))
     try:
         for context in contexts:
             pg = context.new_page()
-            pg.set_default_timeout(90_000)  # as the other tests of the 3D scene (tests/viewer)
+            pg.set_default_timeout(60_000)
             pg.goto(base_url + "#/tune")
             pg.wait_for_selector("body[data-ready=true]")
             pg.wait_for_function("() => window.__heliTiming.draws >= 1")
             pages.append(pg)
         first, second = pages
-        # Clicks go only to a page on the Tune tab: a page playing the 3D scene (WebGL on
-        # SwiftShader, on the CPU) can take longer than a click's timeout to take the input.
+        # Clicks go only to a page on the Tune tab (on the 3D tab a page can be slow to take input).
         first.click("#t-3d")
         first.wait_for_function(showing)
-        scene_up(first)
         first.evaluate("location.hash = '#/tune'")  # its 3D tab's poll stops
         first.wait_for_selector("#panel-viewer", state="hidden")
         second.click("#t-3d")
         second.wait_for_function(showing)
-        scene_up(second)
         names = [pg.evaluate("sessionStorage.getItem('helitune.viewerTab')") for pg in pages]
         assert names[0] != names[1]
         assert f"replaced the run {names[0]} loaded at" in second.inner_text("#viewer-status")
