@@ -383,16 +383,25 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
     contexts = [browser.new_context(viewport={"width": 1280, "height": 800}) for _ in range(2)]
     replaced = "() => document.querySelector('#viewer-status').textContent.includes('Another browser replaced')"
     showing = "() => document.querySelector('#viewer-status').textContent.startsWith('Showing')"
+
+    # The embedded viser page is not what this test is about (tests/viewer covers it) and is the
+    # heaviest thing a page can hold: its bundle runs on the dashboard's own main thread (same
+    # origin) and its WebGL on SwiftShader, on the CPU. Two of them on a loaded 2-core machine
+    # starved the pages past any wait (tools/browser_soak.sh; docs/TESTING.md), so here the frame
+    # gets an empty page; the loads, the status lines and the push are the real service's.
+    for context in contexts:
+        context.route(re.compile(r".*/viewer/(\?.*)?$"), lambda route: route.fulfill(
+            status=200, content_type="text/html", body="<!doctype html><title>3D view (not loaded here)</title>"))
     try:
         for context in contexts:
             pg = context.new_page()
+            pg.set_default_timeout(60_000)
             pg.goto(base_url + "#/tune")
             pg.wait_for_selector("body[data-ready=true]")
             pg.wait_for_function("() => window.__heliTiming.draws >= 1")
             pages.append(pg)
         first, second = pages
-        # Clicks go only to a page on the Tune tab: a page playing the 3D scene (WebGL on
-        # SwiftShader, on the CPU) can take longer than a click's timeout to take the input.
+        # Clicks go only to a page on the Tune tab (on the 3D tab a page can be slow to take input).
         first.click("#t-3d")
         first.wait_for_function(showing)
         first.evaluate("location.hash = '#/tune'")  # its 3D tab's poll stops
@@ -403,14 +412,14 @@ def test_a_second_browser_does_not_silently_replace_the_first_ones_scene(browser
         assert names[0] != names[1]
         assert f"replaced the run {names[0]} loaded at" in second.inner_text("#viewer-status")
         # polled on a timer: a page behind may draw no animation frame
-        first.wait_for_function(replaced, polling=200, timeout=10_000)
+        first.wait_for_function(replaced, polling=200)
         assert f"loaded by {names[1]}" in first.evaluate("document.querySelector('#viewer-status').textContent")
         assert not second.evaluate(replaced)
         # the other way round, the replaced browser on the 3D tab
         first.click("#t-3d")
         first.wait_for_function(showing)
         assert f"replaced the run {names[1]} loaded at" in first.inner_text("#viewer-status")
-        second.wait_for_function(replaced, polling=200, timeout=10_000)
+        second.wait_for_function(replaced, polling=200)
         assert f"loaded by {names[0]}" in second.evaluate("document.querySelector('#viewer-status').textContent")
     finally:
         for context in contexts:
