@@ -9,7 +9,10 @@ Prints, with the machine's load average:
     spent in that function's compile less its nested compiles, largest first, so the entry point
     that dominates is named.
 
-Run: .venv/bin/python bench/bench_warmup.py [--repeats 3] [--top 15]
+  - with --against REV, the same cold warm-up of that revision's heli_core (git archive into a
+    temporary folder, run from there), alternating with today's: the ratio of the two medians.
+
+Run: .venv/bin/python bench/bench_warmup.py [--repeats 3] [--top 15] [--against 34b67eb]
 """
 
 from __future__ import annotations
@@ -64,26 +67,45 @@ def load() -> str:
     return " ".join(Path("/proc/loadavg").read_text().split()[:3])
 
 
-def cold_run(script: list[str]) -> tuple[float, str]:
+def cold_run(script: list[str], root: Path = REPO) -> tuple[float, str]:
+    """The script in a new process on a fresh numba cache, heli_core imported from ``root``."""
     with tempfile.TemporaryDirectory(prefix="warmup-bench-") as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(root))
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, *script], cwd=REPO, env=env, capture_output=True, text=True,
+        done = subprocess.run([sys.executable, *script], cwd=root, env=env, capture_output=True, text=True,
                               check=True)
         return time.perf_counter() - start, done.stdout
+
+
+def revision_tree(revision: str, into: Path) -> Path:
+    """heli_core of a git revision, unpacked under ``into``."""
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", revision, "heli_core"], check=True,
+                             capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--top", type=int, default=15)
+    parser.add_argument("--against", help="a git revision to time the same way (e.g. 34b67eb, before issue 23)")
     args = parser.parse_args()
     print(f"load before: {load()}  (cores: {os.cpu_count()})")
-    walls = []
-    for i in range(args.repeats):
-        wall, out = cold_run(["-m", "heli_core.warmup"])
-        walls.append(wall)
-        print(f"cold warm-up {i + 1}: {wall:.1f} s  [{out.strip().splitlines()[-1]}]  load {load()}")
+    walls, theirs = [], []
+    with tempfile.TemporaryDirectory(prefix="warmup-rev-") as tmp:
+        old = revision_tree(args.against, Path(tmp)) if args.against else None
+        for i in range(args.repeats):
+            wall, out = cold_run(["-m", "heli_core.warmup"])
+            walls.append(wall)
+            print(f"cold warm-up {i + 1}: {wall:.1f} s  [{out.strip().splitlines()[-1]}]  load {load()}")
+            if old is not None:
+                wall, out = cold_run(["-m", "heli_core.warmup"], old)
+                theirs.append(wall)
+                print(f"  {args.against}: {wall:.1f} s  [{out.strip().splitlines()[-1]}]  load {load()}")
+    if theirs:
+        print(f"median {args.against} / median today: {statistics.median(theirs):.1f} s / "
+              f"{statistics.median(walls):.1f} s = {statistics.median(theirs) / statistics.median(walls):.2f}x")
     with tempfile.TemporaryDirectory(prefix="warmup-bench-") as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         subprocess.run([sys.executable, "-m", "heli_core.warmup"], cwd=REPO, env=env, check=True, capture_output=True)
