@@ -220,7 +220,7 @@ class JobManager:
                 del self._job_subscribers[job_id]
 
     def broadcast(self, message: dict[str, Any]) -> None:
-        """A notice for every job-list stream (/ws/jobs) that is not about one job (the 3D scene's owner)."""
+        """A message for every job-list stream (/ws/jobs): a job's change, or the 3D scene's owner."""
         for queue in self._list_subscribers:
             queue.put_nowait(message)
 
@@ -238,9 +238,7 @@ class JobManager:
         if progress_only and now - self._list_sent.get(job.id, -math.inf) < LIST_PROGRESS_INTERVAL:
             return
         self._list_sent[job.id] = now
-        message = {"type": "job", "job": job.model_dump(mode="json")}
-        for queue in self._list_subscribers:
-            queue.put_nowait(message)
+        self.broadcast({"type": "job", "job": job.model_dump(mode="json")})
 
     # -- executor events ----------------------------------------------------------------
 

@@ -4,8 +4,8 @@ mutmut is too slow here (every mutant of the kernel recompiles the whole closed 
 applies a short list of hand-picked mutations one at a time, each to a fresh temporary copy
 of the tree (the real files are never edited), runs the kernel tests on the copy and reports
 which mutants the tests caught. A mutation is located by an exact source snippet that must
-occur exactly once in the kernel package (heli_core/kernel/); if the kernel has changed so that a snippet is gone, the script stops
-with an error naming it rather than silently testing nothing.
+occur exactly once in the kernel package (heli_core/kernel/); if the kernel has changed so that
+a snippet is gone, the script stops with an error naming it rather than silently testing nothing.
 
     .venv/bin/python tools/kernel_mutants.py            # all mutants
     .venv/bin/python tools/kernel_mutants.py penalty    # the ones whose name contains "penalty"
@@ -44,6 +44,11 @@ def COPY_IGNORE(directory: str, names: list[str]) -> set[str]:
     return ignored
 
 
+def kernel_sources() -> list[Path]:
+    """The kernel package's files, where the snippets are looked for."""
+    return sorted((REPO / KERNEL).glob("*.py"))
+
+
 @dataclass(frozen=True)
 class Mutant:
     name: str
@@ -54,7 +59,7 @@ class Mutant:
     @property
     def path(self) -> str:
         """The kernel file that holds the snippet (check_snippets makes sure there is one)."""
-        holders = [f for f in sorted((REPO / KERNEL).glob("*.py")) if self.original in f.read_text()]
+        holders = [f for f in kernel_sources() if self.original in f.read_text()]
         return str(holders[0].relative_to(REPO)) if holders else KERNEL
 
 
@@ -101,7 +106,7 @@ def check_snippets(mutants: tuple[Mutant, ...]) -> None:
     """Every snippet occurs exactly once in the real tree, or stop naming the ones that do not."""
     problems = []
     for m in mutants:
-        count = sum(f.read_text().count(m.original) for f in (REPO / KERNEL).glob("*.py"))
+        count = sum(f.read_text().count(m.original) for f in kernel_sources())
         if count != 1:
             problems.append(f"{m.name}: snippet found {count} times in {KERNEL}/: {m.original!r}")
     if problems:

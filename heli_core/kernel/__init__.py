@@ -20,9 +20,11 @@ with simulate.py, reference.py and the tests.
 
 from __future__ import annotations
 
+import sys
+
 from numba.core.dispatcher import Dispatcher
 
-from . import decoupling, fuzzy, loop, mathfn, pid, plant, population, scenario, views
+from . import decoupling, fuzzy, loop, mathfn, pid, plant, population, scenario, views  # noqa: F401  (every room loaded: dispatchers() finds them)
 from .cache import ensure_fresh
 from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, KPD_FLOOR, fuzzy_firing, lyapunov_p12_p22, pack_fuzzy_coef
 from .layouts import *  # noqa: F401,F403  (the OPT_*, C_*, Y_*, SIG_*, RES_* indices)
@@ -35,9 +37,9 @@ from .scenario import reference, step_disturbances
 
 
 def dispatchers() -> list[Dispatcher]:
-    """Every numba function of the package's rooms."""
-    return [value for module in (mathfn, views, decoupling, fuzzy, pid, plant, scenario, loop, population)
-            for value in vars(module).values()
+    """Every numba function of the package's rooms (each imported room: a new one joins by itself)."""
+    rooms = [module for name, module in list(sys.modules.items()) if name.startswith(__name__ + ".")]
+    return [value for module in rooms for value in vars(module).values()
             if isinstance(value, Dispatcher) and value.py_func.__module__ == module.__name__]
 
 

@@ -29,11 +29,10 @@ def source_hash(package_dir: Path = PACKAGE_DIR) -> str:
 
 
 def ensure_fresh(dispatchers: Iterable[Any]) -> list[Path]:
-    """Clear the cache entries of these numba dispatchers' modules wherever the stamp beside
-    them differs from the sources' hash, then write the new stamp; returns the files removed."""
-    dispatchers = list(dispatchers)
+    """Clear the package's cache entries in these numba dispatchers' cache folders wherever the
+    stamp there differs from the sources' hash, then write the new stamp; returns the files removed."""
     digest = source_hash()
-    modules = {d.py_func.__module__.rsplit(".", 1)[-1] for d in dispatchers}
+    modules = {path.stem for path in PACKAGE_DIR.glob("*.py")}  # the files the hash covers
     removed: list[Path] = []
     for directory in sorted({Path(d.stats.cache_path) for d in dispatchers}):
         stamp = directory / STAMP_NAME

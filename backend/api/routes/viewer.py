@@ -100,10 +100,13 @@ def get_viewer(request: Request) -> ViewerService:
     return viewer
 
 
+def owner_of(request: Request) -> dict[str, Any]:
+    """Who loaded the shared scene last: loaded_by, loaded_at, load_id (0 before any load)."""
+    return getattr(request.app.state, "viewer_owner", None) or {"loaded_by": None, "loaded_at": None, "load_id": 0}
+
+
 def status_of(viewer: ViewerService, request: Request) -> dict[str, Any]:
-    owner = getattr(request.app.state, "viewer_owner", None) or {}
-    return viewer.status() | {"url": viewer_url(request), "loaded_by": owner.get("by"), "loaded_at": owner.get("at"),
-                              "load_id": owner.get("id", 0)}
+    return viewer.status() | {"url": viewer_url(request)} | owner_of(request)
 
 
 def record_owner(request: Request, loaded_by: str | None, jobs: JobManager) -> None:
@@ -112,11 +115,10 @@ def record_owner(request: Request, loaded_by: str | None, jobs: JobManager) -> N
     Two loads within one second have the same loaded_at, so the identity of a load is load_id,
     a counter; the push means a browser in the background need not wait for its next poll.
     """
-    previous = getattr(request.app.state, "viewer_owner", None) or {}
-    owner = {"by": loaded_by, "at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-             "id": previous.get("id", 0) + 1}
+    owner = {"loaded_by": loaded_by, "loaded_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+             "load_id": owner_of(request)["load_id"] + 1}
     request.app.state.viewer_owner = owner
-    jobs.broadcast({"type": "viewer", "loaded": True, "loaded_by": owner["by"], "loaded_at": owner["at"], "load_id": owner["id"]})
+    jobs.broadcast({"type": "viewer", "loaded": True} | owner)
 
 
 def _with_prefix(exc: RequestValidationError, prefix: str) -> RequestValidationError:
