@@ -28,7 +28,7 @@ from heli_core.decision import dict_from_vector
 
 from .core.config import Settings
 from .db import HISTORY_COLUMNS, TERMINAL_STATUSES, Database
-from .executors import Event, Executor, JobSpec, LocalExecutor
+from .executors import Event, JobExecutor, JobSpec, LocalJobExecutor
 from .schemas import JobPublic
 
 log = logging.getLogger("helitune.jobs")
@@ -48,20 +48,20 @@ class QueueFull(RuntimeError):
     pass
 
 
-def make_executor(settings: Settings) -> Executor:
+def make_job_executor(settings: Settings) -> JobExecutor:
     """Local worker processes, or the Dask cluster at HELITUNE_DASK_SCHEDULER."""
     if settings.dask_scheduler:
         from .executors.dask import DaskJobExecutor
 
         return DaskJobExecutor(settings.dask_scheduler, cancel_grace=settings.cancel_grace_seconds)
-    return LocalExecutor(settings.workers, settings.numba_threads, settings.worker_nice,
+    return LocalJobExecutor(settings.workers, settings.numba_threads, settings.worker_nice,
                          settings.cancel_grace_seconds)
 
 
 class JobManager:
-    def __init__(self, settings: Settings, executor: Executor | None = None) -> None:
+    def __init__(self, settings: Settings, executor: JobExecutor | None = None) -> None:
         self.settings = settings
-        self.executor = executor or make_executor(settings)
+        self.executor = executor or make_job_executor(settings)
         self.db: Database | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._job_subscribers: dict[int, set[asyncio.Queue]] = defaultdict(set)

@@ -15,10 +15,11 @@ import numpy as np
 from fastapi.exceptions import RequestValidationError
 
 from heli_core.decision import ParameterError, dict_from_vector
-from heli_core.optimize import HyperparameterError, UnknownAlgorithmError, create_solver, get_algorithm
+from heli_core.errors import FieldError
+from heli_core.optimize import UnknownAlgorithmError, check_solver_settings, get_algorithm
 from heli_core.options import ModelOptions, OptionError, ProfileError, options_for_profile
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESETS
-from heli_core.problem import ROBUST_SCENARIOS, CostOptionError, bounds_for, check_cost_options
+from heli_core.problem import ROBUST_SCENARIOS, CostOptionError, check_cost_options
 from heli_core.scenarios import ScenarioError, get_scenario
 from heli_core.simulate import resolve_params
 
@@ -34,18 +35,14 @@ def invalid(loc: tuple[str | int, ...], message: str) -> RequestValidationError:
     return RequestValidationError([{"loc": ("body", *loc), "msg": message, "type": "value_error"}])
 
 
-def domain_loc(exc: ValueError) -> tuple[str, ...]:
-    """Where in a request a heli_core validation error points."""
-    if isinstance(exc, HyperparameterError):
-        return ("hyperparameters", exc.name)
-    if isinstance(exc, UnknownAlgorithmError):
-        return ("algorithm",)
-    if isinstance(exc, OptionError):
-        return ("options", exc.field)
-    if isinstance(exc, ParameterError):
-        return (exc.field,) if exc.field in ("preset", "params") else ("params", exc.field)
-    field = getattr(exc, "field", None)
-    return (field,) if field else ()
+def domain_loc(exc: ValueError) -> tuple[Any, ...]:
+    """Where in a request a heli_core validation error points: a FieldError says so (its loc)."""
+    return exc.loc if isinstance(exc, FieldError) else ()
+
+
+def domain_error(exc: FieldError) -> RequestValidationError:
+    """heli_core's validation error as the 422 of the request field it names."""
+    return invalid(exc.loc, str(exc))
 
 
 def model_options(values: dict[str, Any], profile: str) -> ModelOptions:
@@ -56,7 +53,7 @@ def model_options(values: dict[str, Any], profile: str) -> ModelOptions:
     try:
         return options_for_profile(profile, values)
     except (OptionError, ProfileError) as exc:
-        raise invalid(domain_loc(exc), str(exc)) from None
+        raise domain_error(exc) from None
 
 
 def integration_steps(options: ModelOptions) -> int:
@@ -77,10 +74,6 @@ def _at_most(field: str, value: int, limit: int, setting: str = "") -> None:
         raise invalid((field,), f"must be at most {limit} ({setting}), got {value}")
 
 
-def _no_objective(X: np.ndarray) -> np.ndarray:  # never called: the solver is only constructed
-    raise AssertionError("validation solver evaluated")
-
-
 def normalize_job(body: JobCreate, settings: Settings) -> dict[str, Any]:
     """The request as it will run: checked, seed drawn, hyperparameters and options filled in."""
     try:
@@ -94,15 +87,12 @@ def normalize_job(body: JobCreate, settings: Settings) -> dict[str, Any]:
     try:
         check_cost_options(body.effort_weight, body.robust_aggregate)
     except CostOptionError as exc:
-        raise invalid(domain_loc(exc), str(exc)) from None
+        raise domain_error(exc) from None
     try:  # the solver's own checks: ranges, kinds, cross-checks against the population
-        solver = create_solver(body.algorithm, _no_objective, bounds_for(body.algorithm, body.bound_policy),
-                               seed=0, popsize=body.population, maxiter=body.iterations,
-                               hyperparameters=body.hyperparameters)
-    except HyperparameterError as exc:
-        raise invalid(domain_loc(exc), str(exc)) from None
-    except (TypeError, ValueError) as exc:  # popsize below the algorithm's minimum
-        raise invalid(("population",), str(exc)) from None
+        hyperparameters = check_solver_settings(body.algorithm, popsize=body.population, maxiter=body.iterations,
+                                                hyperparameters=body.hyperparameters)
+    except FieldError as exc:  # HyperparameterError, CountError (population below the minimum)
+        raise domain_error(exc) from None
     simulations = (len(ROBUST_SCENARIOS) if body.robust else 1) * (3 if body.step_check else 1)  # dt/2: 2x
     work = body.iterations * body.population * integration_steps(options) * simulations
     if work > settings.max_job_steps:
@@ -112,7 +102,7 @@ def normalize_job(body: JobCreate, settings: Settings) -> dict[str, Any]:
                                        f"population, a shorter t_final or a larger dt")
     return body.model_dump() | {
         "seed": body.seed if body.seed is not None else secrets.randbits(32),
-        "hyperparameters": dict(solver.hp),
+        "hyperparameters": hyperparameters,
         "options": options.to_dict(),
     }
 
@@ -178,5 +168,5 @@ def normalize_simulation(body: SimulateRequest, settings: Settings,
     try:
         params = resolve_params(source, controller)
     except ParameterError as exc:
-        raise invalid(domain_loc(exc), str(exc)) from None
+        raise domain_error(exc) from None
     return SimulationCall(params, scenario, opts, controller, body.points)

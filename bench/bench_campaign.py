@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_mpso_run import one_core_simulation_seconds  # noqa: E402
 
 from heli_core.campaign import CampaignConfig, run_campaign  # noqa: E402
-from heli_core.executors import DaskExecutor, Executor, LocalProcessExecutor  # noqa: E402
+from heli_core.task_pools import DaskTaskPool, TaskPool, LocalTaskPool  # noqa: E402
 
 FULL = {"algorithms": 8, "runs": 25, "iterations": 500}
 TARGET_OVERHEAD = 0.10
@@ -60,7 +60,7 @@ def dask_slice(workers: int, config: CampaignConfig, folder: Path) -> tuple[floa
     with one_numba_thread_in_spawned_workers(), \
             distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                      dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"}) as cluster, \
-            distributed.Client(cluster, set_as_default=False) as client, DaskExecutor(client) as executor:
+            distributed.Client(cluster, set_as_default=False) as client, DaskTaskPool(client) as executor:
         threads = set(client.run(_numba_threads).values())
         if threads != {1}:
             raise SystemExit(f"Dask workers have {threads} numba threads, not 1: the scaling would not be one core each")
@@ -109,7 +109,7 @@ def dask_scaling(args: argparse.Namespace, config: CampaignConfig, iterations: i
           f"{'met' if ratio >= TARGET_SCALING else 'NOT met'}); load average {os.getloadavg()[0]:.1f}")
 
 
-def warm_up(executor: Executor, folder: Path) -> None:
+def warm_up(executor: TaskPool, folder: Path) -> None:
     """Load the numba kernels in every worker: a one-iteration campaign of every algorithm."""
     warm = CampaignConfig(runs=1, iterations=1, population=8, seed=99, options={"t_final": 0.5})
     outcome = run_campaign(warm, folder, executor, log=lambda line: None)
@@ -117,7 +117,7 @@ def warm_up(executor: Executor, folder: Path) -> None:
         raise SystemExit(f"warm-up runs failed: {outcome.failed}")
 
 
-def timed_slice(executor: Executor, config: CampaignConfig, folder: Path) -> tuple[float, float]:
+def timed_slice(executor: TaskPool, config: CampaignConfig, folder: Path) -> tuple[float, float]:
     """(wall seconds of the slice, seconds the tasks spent running, summed over the runs);
     the slice's simulations (nfev, summed) go to SIMULATIONS."""
     started = time.perf_counter()
@@ -167,7 +167,7 @@ def main() -> None:
         dask_scaling(args, config, iterations, total)
         return
     with contextlib.ExitStack() as stack, tempfile.TemporaryDirectory() as tmp:
-        paths: dict[str, Executor] = {"local processes": stack.enter_context(LocalProcessExecutor(args.workers))}
+        paths: dict[str, TaskPool] = {"local processes": stack.enter_context(LocalTaskPool(args.workers))}
         if not args.skip_dask:
             import distributed
 
@@ -175,7 +175,7 @@ def main() -> None:
                 n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                 dashboard_address=None))
             client = stack.enter_context(distributed.Client(cluster, set_as_default=False))
-            paths[f"Dask LocalCluster ({args.workers} x 1 thread)"] = stack.enter_context(DaskExecutor(client))
+            paths[f"Dask LocalCluster ({args.workers} x 1 thread)"] = stack.enter_context(DaskTaskPool(client))
         for k, ex in enumerate(paths.values()):
             warm_up(ex, Path(tmp) / f"warm{k}")
         walls: dict[str, list[float]] = {name: [] for name in paths}

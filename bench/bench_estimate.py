@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from heli_core.campaign import CampaignConfig, run_campaign  # noqa: E402
 from heli_core.campaign.estimate import estimate_campaign, format_duration  # noqa: E402
-from heli_core.executors import LocalProcessExecutor  # noqa: E402
+from heli_core.task_pools import LocalTaskPool  # noqa: E402
 
 
 def main() -> None:
@@ -39,7 +39,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     ratios = []
-    with LocalProcessExecutor(args.workers) as executor, tempfile.TemporaryDirectory() as tmp:
+    with LocalTaskPool(args.workers) as executor, tempfile.TemporaryDirectory() as tmp:
         warm = CampaignConfig(runs=1, iterations=1, population=8, seed=99, algorithms=args.algorithms,
                               profile=args.profile, options={"t_final": 0.5})
         run_campaign(warm, Path(tmp) / "warm", executor, log=lambda line: None)

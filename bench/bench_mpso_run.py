@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_optimizer_overhead import optimizer_seconds_per_iteration  # noqa: E402
-from heli_core.executors import available_cores, cap_numba_threads  # noqa: E402
+from heli_core.task_pools import available_cores, cap_numba_threads  # noqa: E402
 from heli_core.optimize import create_solver  # noqa: E402
 from heli_core.options import PROFILES, options_for_profile  # noqa: E402
 from heli_core.problem import HelicopterProblem  # noqa: E402

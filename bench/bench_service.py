@@ -58,14 +58,15 @@ def start_service(folder: Path) -> tuple[subprocess.Popen, str]:
     raise SystemExit("the service did not start; see " + str(folder / "serve.log"))
 
 
-def simulate_latencies(client: httpx.Client, n: int) -> tuple[list[float], list[float]]:
+def simulate_latencies(client: httpx.Client, n: int, body: dict | None = None) -> tuple[list[float], list[float]]:
     """Round trips, and the server's own time simulating and serializing (server-timing)."""
+    body = body or SIMULATE
     for _ in range(3):  # warm the connection
-        client.post("/api/simulate", json=SIMULATE).raise_for_status()
+        client.post("/api/simulate", json=body).raise_for_status()
     out, server = [], []
     for _ in range(n):
         start = time.perf_counter()
-        response = client.post("/api/simulate", json=SIMULATE)
+        response = client.post("/api/simulate", json=body)
         response.read()
         out.append(time.perf_counter() - start)
         response.raise_for_status()

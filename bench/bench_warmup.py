@@ -2,7 +2,8 @@
 on a cold cache, in a new process with a fresh NUMBA_CACHE_DIR, and where its time goes.
 
 Prints, with the machine's load average:
-  - the cold warm-up's wall time (best and median of --repeats runs), what `make setup` waits for;
+  - the cold warm-up's wall time (best and median of --repeats runs), what `make setup` waits for,
+    and the same with --processes 1 (the scalar and lane trees one after the other), alternating;
   - the warm start: the same command once the cache is filled (the baseline every later process
     pays), in the same run;
   - per compiled function, numba's own compile events (numba.core.event "numba:compile"): the time
@@ -92,17 +93,22 @@ def main() -> None:
     parser.add_argument("--against", help="a git revision to time the same way (e.g. 34b67eb, before issue 23)")
     args = parser.parse_args()
     print(f"load before: {load()}  (cores: {os.cpu_count()})")
-    walls, theirs = [], []
+    walls, serial, theirs = [], [], []
     with tempfile.TemporaryDirectory(prefix="warmup-rev-") as tmp:
         old = revision_tree(args.against, Path(tmp)) if args.against else None
         for i in range(args.repeats):
             wall, out = cold_run(["-m", "heli_core.warmup"])
             walls.append(wall)
             print(f"cold warm-up {i + 1}: {wall:.1f} s  [{out.strip().splitlines()[-1]}]  load {load()}")
+            wall, out = cold_run(["-m", "heli_core.warmup", "--processes", "1"])
+            serial.append(wall)
+            print(f"  the same in one process: {wall:.1f} s  load {load()}")
             if old is not None:
                 wall, out = cold_run(["-m", "heli_core.warmup"], old)
                 theirs.append(wall)
                 print(f"  {args.against}: {wall:.1f} s  [{out.strip().splitlines()[-1]}]  load {load()}")
+    print(f"one process / two (medians): {statistics.median(serial):.1f} s / {statistics.median(walls):.1f} s = "
+          f"{statistics.median(serial) / statistics.median(walls):.2f}x")
     if theirs:
         print(f"median {args.against} / median today: {statistics.median(theirs):.1f} s / "
               f"{statistics.median(walls):.1f} s = {statistics.median(theirs) / statistics.median(walls):.2f}x")

@@ -16,7 +16,7 @@ import threading
 from numba.core import event
 
 # the cold compile of every entry point on the reference machine (docs/BENCHMARKS.md, "warm-up")
-TYPICAL_COMPILE_SECONDS = 75
+TYPICAL_COMPILE_SECONDS = 50
 NOTICE = f"compiling the simulation kernel, about {TYPICAL_COMPILE_SECONDS} s, once (numba caches it on disk)"
 
 

@@ -67,7 +67,13 @@ VALUE_LIMITS = np.tile(np.array([[0.0, 1000.0]]), (N_PARAMS, 1))
 
 
 class ParameterError(FieldError):
-    """A parameter set is malformed; the message names the offending field and the limit."""
+    """A parameter set is malformed; the message names the offending field and the limit.
+
+    ``loc``: ("preset",) or ("params",) for the whole set, ("params", name) for one parameter."""
+
+    def __init__(self, field: str, message: str, loc=None) -> None:
+        super().__init__(field, message, loc if loc is not None else
+                         ((field,) if field in ("preset", "params") else ("params", field)))
 
 
 def vector_from_dict(values: Mapping[str, Any]) -> np.ndarray:

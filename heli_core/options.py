@@ -157,6 +157,8 @@ MAX_STEPS = 2_000_000  # t_final / dt beyond this is refused: bounded work per s
 class OptionError(FieldError):
     """A model option is unknown or outside its limits; the message names it."""
 
+    loc_prefix = ("options",)
+
 
 @dataclass(frozen=True)
 class ModelOptions:

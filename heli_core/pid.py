@@ -8,7 +8,7 @@ polynomial is s^3 + eta Kd s^2 + eta Kp s + eta Ki. A triple pole at -omega give
 
     Kd = 3 omega / eta,   Kp = 3 omega^2 / eta,   Ki = omega^3 / eta.
 
-The three omegas are chosen by a grid search on the nominal RMSE (``tune_pole_frequencies``
+The three omegas are chosen by a grid search on the nominal RMSE (``pid_tuning.tune_pole_frequencies``
 over ``POLE_GRID``), with the pitch frequency capped at 32 rad/s so that the inner loop stays
 well resolved by the integration step (omega dt <= 0.032 at dt = 1 ms) and the result does not
 depend on the step. The search picked roll 1 rad/s, yaw 0.5 rad/s, pitch 32 rad/s.
@@ -70,22 +70,3 @@ PID_PRESETS: dict[str, dict] = _pid_presets()
 def pid_preset_for(profile: str) -> str:
     """The PID preset tuned for a model profile (pid_rig on the rig), else pid_baseline."""
     return next((name for name, p in PID_PRESETS.items() if p["profile"] == profile), "pid_baseline")
-
-
-def tune_pole_frequencies(grid: dict[str, tuple[float, ...]] = POLE_GRID, options=None,
-                          scenario: str = "nominal", problem=None) -> tuple[dict[str, float], float]:
-    """Grid search of (omega_roll, omega_yaw, omega_pitch) minimising the RMSE of the PID loop
-    (or ``problem``'s cost: a HelicopterProblem with controller="pid", e.g. a campaign's cost).
-
-    Returns the best omegas and their cost. The whole grid runs as one parallel batch.
-    """
-    from .simulate import batch_cost  # local: simulate imports this module
-
-    combos = [(a, b, c) for a in grid["roll"] for b in grid["yaw"] for c in grid["pitch"]]
-    gains = np.array([pid_gains_by_pole_placement(*combo) for combo in combos])
-    if problem is not None:
-        costs = problem(gains)
-    else:
-        costs = batch_cost(gains, scenario=scenario, options=options, controller="pid")
-    best = int(np.argmin(costs))
-    return dict(zip(("roll", "yaw", "pitch"), combos[best])), float(costs[best])

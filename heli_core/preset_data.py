@@ -24,25 +24,6 @@ def load_preset_files(directory: Path = PRESET_DIR) -> dict[str, dict[str, Any]]
     return {r["name"]: r for r in records}
 
 
-def preset_metrics(params: Any, controller: str, profile: str) -> dict[str, dict[str, Any]]:
-    """What a parameter set gives under its profile in each scenario: RMSE, IACS, boundedness,
-    peak demanded rotor thrust, the saturated fraction and the RMSE with the plant step halved."""
-    from .options import options_for_profile  # local: decision imports this module
-    from .simulate import simulate
-
-    options = options_for_profile(profile)
-    out = {}
-    for scenario in METRIC_SCENARIOS:
-        res = simulate(params, scenario, options, controller=controller, max_points=2)
-        refined = simulate(params, scenario, options.refined(), controller=controller, max_points=2)
-        act = res.actuators
-        out[scenario] = {"rmse": res.rmse, "iacs": res.iacs, "diverged": res.diverged,
-                         "peak_demand": act.peak_demand,
-                         "saturated": max(act.saturated_front, act.saturated_back),
-                         "rmse_refined": refined.rmse}
-    return out
-
-
 def write_preset_file(record: dict[str, Any], directory: Path = PRESET_DIR) -> Path:
     path = directory / f"{record['name']}.json"
     path.write_text(json.dumps(record, indent=1, allow_nan=False) + "\n")

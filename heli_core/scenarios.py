@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import FieldError
+
 
 @dataclass(frozen=True)
 class Disturbance:
@@ -63,14 +65,12 @@ SCENARIOS: dict[str, Scenario] = {
 }
 
 
-class ScenarioError(ValueError):
-    def __init__(self, name: str) -> None:
-        super().__init__(f"scenario: unknown scenario {name!r}; valid: {sorted(SCENARIOS)}")
-        self.field = "scenario"
-        self.name = name
+class ScenarioError(FieldError):
+    """An unknown scenario name (``name``); the field is "scenario"."""
 
-    def __reduce__(self):  # picklable across worker processes
-        return (type(self), (self.name,))
+    def __init__(self, name: str) -> None:
+        super().__init__("scenario", f"unknown scenario {name!r}; valid: {sorted(SCENARIOS)}")
+        self.name = name
 
 
 def get_scenario(name: str | Scenario) -> Scenario:

@@ -158,7 +158,14 @@ class SimulationResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: non-finite samples (a diverging run's last ones) become None."""
         def clean(a: np.ndarray) -> list:
-            return [float(v) if math.isfinite(v) else None for v in a.tolist()]
+            # one pass in numpy, not one isfinite per sample: Tune's 43 series x 1000 points
+            # took 3.5 ms per request the Python way, 0.9 ms this way (bench/bench_simulate.py)
+            finite = np.isfinite(a)
+            if finite.all():
+                return a.tolist()
+            samples = a.astype(object)
+            samples[~finite] = None
+            return samples.tolist()
         return {
             "controller": self.controller, "scenario": self.scenario,
             "rmse": float(self.rmse), "iacs": float(self.iacs) if math.isfinite(self.iacs) else None,

@@ -8,11 +8,20 @@ case of CASES (a controller and the model options that pick a kernel path), on a
 steps long: whatever numba entry points those calls reach are compiled and cached (cache=True
 in heli_core/kernel/), and every later process (a worker, a Dask worker, the next CLI call) loads them
 from the cache instead of compiling. A kernel reached by a new option needs one more case here.
+
+On a cold cache most of the time is numba compiling two independent trees: the scalar loop
+(simulate, cost) and the population's lanes. With ``processes=2`` (the command's default on a
+machine with two cores or more) a second process compiles the scalar tree while this one
+compiles the lanes; then this one runs every case, which loads both from the cache and compiles
+nothing (population_costs, the batch, spreads both over Python threads: it is not compiled). Measured in docs/BENCHMARKS.md, issue 23.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -20,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from .task_pools import available_cores
+from .kernel.population import MIN_BLOCK_ROWS
 from .options import ModelOptions
 from .pid import PID_PRESET
 from .simulate import PID_PRESET_NAME, batch_cost, cost, simulate
@@ -46,17 +57,41 @@ CASES: tuple[WarmupCase, ...] = (
 )
 
 
-def run_case(case: WarmupCase) -> None:
-    """Call every public simulation path once: recorded (full and strided), cost, batch."""
+def _controller(case: WarmupCase) -> tuple[str, np.ndarray]:
+    """The preset name and parameter vector a case runs."""
     from .decision import get_preset
 
+    if case.controller == "pid":
+        return PID_PRESET_NAME, PID_PRESET
+    return FUZZY_PRESET, get_preset(FUZZY_PRESET)
+
+
+def run_scalar_part(case: WarmupCase) -> None:
+    """The scalar tree: the recorded runs (full and strided) and the cost."""
     options = case.model_options()
-    preset, x = ((PID_PRESET_NAME, PID_PRESET) if case.controller == "pid"
-                 else (FUZZY_PRESET, get_preset(FUZZY_PRESET)))
+    preset, x = _controller(case)
     simulate(preset, options=options, controller=case.controller)
     simulate(preset, options=options, controller=case.controller, max_points=3)
     cost(x, options=options, controller=case.controller)
-    batch_cost(np.stack([x, x]), options=options, controller=case.controller)
+
+
+def run_case(case: WarmupCase) -> None:
+    """Call every public simulation path once: recorded (full and strided), cost, batch."""
+    run_scalar_part(case)
+    x = _controller(case)[1]
+    # a population big enough for the lanes (a smaller one goes row by row and would not reach them)
+    batch_cost(np.stack([x] * MIN_BLOCK_ROWS), options=case.model_options(), controller=case.controller)
+
+
+def run_lanes_part() -> None:
+    """The population's lanes (fuzzy_costs_lanes): what the batch runs for the fuzzy controller."""
+    from .decision import get_preset
+    from .kernel.population import fuzzy_costs_lanes
+    from .simulate import pack
+
+    packed = pack("nominal", ModelOptions.from_dict(SHORT_RUN))
+    x = get_preset(FUZZY_PRESET)
+    fuzzy_costs_lanes(np.stack([x, x]), packed.plant, packed.eta, packed.opt, packed.dist_start, packed.dist_mag)
 
 
 def kernel_dispatchers() -> dict[str, Any]:
@@ -95,13 +130,8 @@ def _stats() -> dict[str, tuple[int, int]]:
             for name, d in kernel_dispatchers().items()}
 
 
-def warm_up(cases: tuple[WarmupCase, ...] = CASES) -> WarmupReport:
-    """Run every case; report which entry points compiled and which came from the cache."""
-    before = _stats()
-    start = time.perf_counter()
-    for case in cases:
-        run_case(case)
-    seconds = time.perf_counter() - start
+def _changes(before: dict[str, tuple[int, int]]) -> tuple[list[str], list[str], set[str]]:
+    """Entry points compiled and loaded since ``before``, and their cache folders."""
     compiled, loaded, dirs = [], [], set()
     dispatchers = kernel_dispatchers()
     for name, (misses, hits) in sorted(_stats().items()):
@@ -113,13 +143,66 @@ def warm_up(cases: tuple[WarmupCase, ...] = CASES) -> WarmupReport:
         else:
             continue
         dirs.add(dispatchers[name].stats.cache_path)
+    return compiled, loaded, dirs
+
+
+def _start_scalar_helper(cases: tuple[WarmupCase, ...]) -> subprocess.Popen:
+    """A process that compiles the scalar tree of ``cases`` into the same cache."""
+    from . import kernel  # noqa: F401  (its stale-cache check runs here, before the helper starts)
+
+    names = ",".join(case.controller for case in cases)
+    return subprocess.Popen([sys.executable, "-m", "heli_core.warmup", "--scalar-part", names],
+                            stdout=subprocess.PIPE, text=True, env=os.environ.copy())
+
+
+def warm_up(cases: tuple[WarmupCase, ...] = CASES, processes: int = 1) -> WarmupReport:
+    """Run every case; report which entry points compiled and which came from the cache.
+
+    ``processes=2``: a helper process compiles the scalar tree meanwhile (see the module's text);
+    what it compiled counts as compiled here."""
+    before = _stats()
+    start = time.perf_counter()
+    helper_compiled: list[str] = []
+    if processes > 1:
+        helper = _start_scalar_helper(cases)
+        try:
+            run_lanes_part()
+        finally:
+            out, _ = helper.communicate()
+        if helper.returncode != 0:
+            raise RuntimeError(f"the warm-up's scalar helper process exited with code {helper.returncode}")
+        helper_compiled = json.loads(out.splitlines()[-1])["compiled"]
+    for case in cases:
+        run_case(case)
+    seconds = time.perf_counter() - start
+    compiled, loaded, dirs = _changes(before)
+    compiled = sorted(set(compiled) | set(helper_compiled))
+    loaded = [name for name in loaded if name not in compiled]
     return WarmupReport(compiled, loaded, seconds, sorted(dirs))
+
+
+def _scalar_part(controllers: str) -> None:
+    """The helper's work: the scalar tree of each named case; prints what it compiled (JSON)."""
+    before = _stats()
+    for case in CASES:
+        if case.controller in controllers.split(","):
+            run_scalar_part(case)
+    print(json.dumps({"compiled": _changes(before)[0]}), flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m heli_core.warmup", description=__doc__.splitlines()[0])
-    parser.parse_args(argv)
-    print(warm_up().summary(), flush=True)
+    parser.add_argument("--processes", type=int, default=None,
+                        help="compile in this many processes (1 or 2; default: 2 where there are 2 cores)")
+    parser.add_argument("--scalar-part", default=None, help=argparse.SUPPRESS)  # the helper's own call
+    args = parser.parse_args(argv)
+    if args.scalar_part is not None:
+        _scalar_part(args.scalar_part)
+        return 0
+    processes = args.processes if args.processes is not None else min(2, available_cores())
+    if processes not in (1, 2):
+        parser.error(f"--processes must be 1 or 2, got {processes}")
+    print(warm_up(processes=processes).summary(), flush=True)
     return 0
 
 

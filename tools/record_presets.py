@@ -17,7 +17,8 @@ import math
 import sys
 from pathlib import Path
 
-from heli_core.preset_data import load_preset_files, preset_metrics, write_preset_file
+from heli_core.preset_data import load_preset_files, write_preset_file
+from heli_core.preset_figures import preset_metrics
 
 RESULTS_DIR = Path(__file__).resolve().parents[1] / "docs" / "results"
 

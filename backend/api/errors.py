@@ -9,6 +9,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from heli_core.errors import FieldError
+
 from ..jobs import JobConflict, JobNotFound, QueueFull
 
 # error responses for the OpenAPI document
@@ -56,6 +58,12 @@ def install_error_handlers(app: FastAPI) -> None:
             reason = (malformed[0].get("ctx") or {}).get("error", "")
             return JSONResponse({"detail": f"the request body is not valid JSON{': ' + reason if reason else ''}"},
                                 status_code=400)
+        return JSONResponse({"detail": clean_errors(errors)}, status_code=422)
+
+    @app.exception_handler(FieldError)
+    async def field_error(request: Request, exc: FieldError) -> JSONResponse:
+        """Any heli_core validation error a route lets through: the 422 of the body field its loc names."""
+        errors = [{"loc": ("body", *exc.loc), "msg": str(exc), "type": "value_error"}]
         return JSONResponse({"detail": clean_errors(errors)}, status_code=422)
 
     @app.exception_handler(JobNotFound)

@@ -18,6 +18,8 @@ from fastapi import HTTPException
 from starlette.requests import HTTPConnection
 from starlette.websockets import WebSocket
 
+from .denial import deny
+
 TOO_MANY = {429: {"description": "a per-client or service limit is reached; retry after `Retry-After` seconds",
                   "headers": {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}}}}
 QUEUE_RETRY_SECONDS = 5  # a job slot frees when a job ends: a few seconds is a fair guess
@@ -84,8 +86,6 @@ async def simulate_rate(connection: HTTPConnection) -> None:
 @asynccontextmanager
 async def socket_slot(websocket: WebSocket) -> AsyncIterator[bool]:
     """Hold one of the client's HELITUNE_CLIENT_MAX_WEBSOCKETS; refuse the handshake (429) if none is free."""
-    from .security import deny
-
     async with websocket.app.state.sockets.hold(client_of(websocket)) as free:
         if not free:
             await deny(websocket, 429, "too many websockets from this client (HELITUNE_CLIENT_MAX_WEBSOCKETS)")

@@ -20,18 +20,15 @@ from fastapi import APIRouter, Body, Depends, HTTPException, Response
 from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBearer
 from pydantic import BaseModel, Field
 from starlette.requests import HTTPConnection
-from starlette.responses import PlainTextResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from starlette.websockets import WebSocket
 
 from ..core.config import Settings
+from .denial import deny
 from .errors import MALFORMED
 
 TOKEN_COOKIE = "helitune_token"
 _HOST_CHARS = re.compile(r"[A-Za-z0-9.\-:\[\]]{1,255}")  # a Host header fit to quote in the CSP
-CLOSE_UNAUTHORIZED = 4401  # application close codes of the streams
-CLOSE_FORBIDDEN = 4403
-CLOSE_TOO_MANY = 4429
 _bearer = HTTPBearer(auto_error=False, description="HELITUNE_TOKEN, when the service has one")
 _cookie = APIKeyCookie(name=TOKEN_COOKIE, auto_error=False, description="set by POST /api/auth/login")
 UNAUTHORIZED = {401: {"description": "HELITUNE_TOKEN is set and the request does not carry it",
@@ -99,13 +96,6 @@ async def admit_websocket(websocket: WebSocket) -> bool:
         await deny(websocket, 401, "a valid token is required")
         return False
     return True
-
-
-async def deny(websocket: WebSocket, status: int, detail: str) -> None:
-    if "websocket.http.response" in websocket.scope.get("extensions", {}):
-        await websocket.send_denial_response(PlainTextResponse(detail, status_code=status))
-    else:  # the server cannot send a response: a plain refusal (403)
-        await websocket.close({401: CLOSE_UNAUTHORIZED, 429: CLOSE_TOO_MANY}.get(status, CLOSE_FORBIDDEN))
 
 
 # ------------------------------------------------------------------------ login routes

@@ -1,6 +1,6 @@
-"""Where jobs run: an Executor runs JobSpecs and reports Events; run_job is the work itself."""
+"""Where jobs run: an JobExecutor runs JobSpecs and reports Events; run_job is the work itself."""
 
-from .base import Event, Executor, JobSpec
-from .local import LocalExecutor
+from .base import Event, JobExecutor, JobSpec
+from .local import LocalJobExecutor
 
-__all__ = ["Event", "Executor", "JobSpec", "LocalExecutor"]
+__all__ = ["Event", "JobExecutor", "JobSpec", "LocalJobExecutor"]

@@ -44,7 +44,7 @@ class Event(NamedTuple):
 EventSink = Callable[[list[Event]], None]
 
 
-class Executor(ABC):
+class JobExecutor(ABC):
     """Runs jobs somewhere and reports their events to one sink, from any thread."""
 
     @abstractmethod

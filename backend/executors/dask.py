@@ -1,6 +1,6 @@
 """The Dask executor: the service's jobs on a Dask cluster (HELITUNE_DASK_SCHEDULER=tcp://host:8786).
 
-Built on heli_core.executors.DaskExecutor, the one piece of code that runs tasks on Dask (the
+Built on heli_core.task_pools.DaskTaskPool, the one piece of code that runs tasks on Dask (the
 campaign uses it too): each job is one task, ``run_job_task``, which runs
 backend.executors.runner.run_job on a worker. What this module adds is the service's side of
 the executor interface (backend.executors.base):
@@ -46,9 +46,9 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
-from heli_core.executors import CANCEL, DaskExecutor, TaskHandle, WorkerDiedError
+from heli_core.task_pools import CANCEL, DaskTaskPool, TaskHandle, WorkerDiedError
 
-from .base import TERMINAL_EVENTS, Event, EventSink, Executor, JobSpec
+from .base import TERMINAL_EVENTS, Event, EventSink, JobExecutor, JobSpec
 from .runner import run_job
 
 log = logging.getLogger("helitune.executor.dask")
@@ -119,8 +119,8 @@ class _Run:
         return self.spec.job_id
 
 
-class DaskJobExecutor(Executor):
-    """The backend's Executor on a Dask cluster; `scheduler` is an address or a distributed.Client."""
+class DaskJobExecutor(JobExecutor):
+    """The backend's JobExecutor on a Dask cluster; `scheduler` is an address or a distributed.Client."""
 
     def __init__(self, scheduler: Any, cancel_grace: float = 30.0, connect_timeout: float = 10.0,
                  leave_grace: float = LEAVE_GRACE_SECONDS) -> None:
@@ -128,7 +128,7 @@ class DaskJobExecutor(Executor):
         self.cancel_grace = cancel_grace
         self.connect_timeout = connect_timeout
         self.leave_grace = leave_grace
-        self.tasks: DaskExecutor | None = None
+        self.tasks: DaskTaskPool | None = None
         self._sink: EventSink = lambda events: None
         self._lock = threading.RLock()
         self._runs: dict[int, _Run] = {}  # job id -> its current run
@@ -152,9 +152,9 @@ class DaskJobExecutor(Executor):
 
         self._sink = sink
         if isinstance(self.scheduler, str):
-            self.tasks = DaskExecutor(self.scheduler, connect_timeout=self.connect_timeout)
+            self.tasks = DaskTaskPool(self.scheduler, connect_timeout=self.connect_timeout)
         else:
-            self.tasks = DaskExecutor(self.scheduler)
+            self.tasks = DaskTaskPool(self.scheduler)
         client = self.tasks.client
         self._suspend = DaskEvent(self._suspend_name, client=client)
         client.subscribe_topic("all", self._on_cluster_event)

@@ -9,7 +9,7 @@ service requeues it from its last checkpoint) and starts a replacement.
 
 Workers run at a lower priority (nice), so the service itself stays responsive while every
 worker is busy. The cores are shared among the busy workers, not the started ones: before each
-iteration a worker sets numba's threads to heli_core.executors.core_share(cores, busy), the busy
+iteration a worker sets numba's threads to heli_core.task_pools.core_share(cores, busy), the busy
 count kept in a shared value by the monitor, so a lone job's population is evaluated on every
 core and two jobs on two cores get one each (a job already in an iteration keeps its threads to
 the end of it). Each iteration event says how many threads it ran with ("threads"). A worker
@@ -33,9 +33,9 @@ from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any
 
-from heli_core.executors import available_cores, core_share
+from heli_core.task_pools import available_cores, core_share
 
-from .base import TERMINAL_EVENTS, Event, EventSink, Executor, JobSpec
+from .base import TERMINAL_EVENTS, Event, EventSink, JobExecutor, JobSpec
 from .runner import run_job
 
 log = logging.getLogger("helitune.executor")
@@ -58,9 +58,12 @@ def _warm_up() -> None:
     """Load the numba kernels (from numba's cache) before the first job needs them."""
     import numpy as np
 
+    from heli_core.kernel import MIN_BLOCK_ROWS
     from heli_core.options import ModelOptions
     from heli_core.simulate import batch_cost
 
+    # MIN_BLOCK_ROWS rows: the lanes (a population's path) and the row-by-row path both load
+    batch_cost(np.ones((MIN_BLOCK_ROWS, 25)), options=ModelOptions(t_final=0.1, dt=0.01))
     batch_cost(np.ones((2, 25)), options=ModelOptions(t_final=0.1, dt=0.01))
 
 
@@ -171,7 +174,7 @@ class _Worker:
     killed_for_cancel: bool = False
 
 
-class LocalExecutor(Executor):
+class LocalJobExecutor(JobExecutor):
     def __init__(self, workers: int, numba_threads: int = 1, nice: int = 0, cancel_grace: float = 30.0,
                  cores: int | None = None) -> None:
         """``numba_threads``: each worker's threads while it warms up; ``cores``: what the busy

@@ -1,7 +1,7 @@
 """Multi-run campaigns: N runs of each algorithm on an executor, then the paper's tables.
 
     config = CampaignConfig(runs=25, iterations=500, population=30, algorithms="all")
-    with make_executor(None, max_workers=2) as ex:          # heli_core.executors
+    with make_task_pool(None, max_workers=2) as ex:          # heli_core.task_pools
         run_campaign(config, "results/paper", ex)
     build_report("results/paper")                           # or render_report(config, runs): no disk
     estimate_campaign(config, workers=2).describe()         # "about 11 h 40 min (an estimate: ...)"

@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
-from ..cli import CliInputError, parse_option_pairs
+from ..cli.inputs import CliInputError, parse_option_pairs
 from .config import QUICK, CampaignConfig, parse_algorithms
 from .estimate import CONFIRM_ABOVE_SECONDS, PROBE_SECONDS, estimate_campaign
 from .runner import load_config, read_checkpoint, stray_runs
@@ -101,7 +101,7 @@ def confirm_start(config: CampaignConfig, out: Path, todo: list[tuple[str, int]]
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from ..executors import make_executor
+    from ..task_pools import make_task_pool
     from .progress import ProgressBar
     from .report import ReportOptions, build_report
     from .runner import folder_config, pending_runs, prepare_folder, run_campaign
@@ -133,7 +133,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     config = prepare_folder(config, out, extend=args.extend)
     bar = ProgressBar(status_seconds=args.status_seconds)
     try:
-        with make_executor(args.scheduler, args.workers) as executor:
+        with make_task_pool(args.scheduler, args.workers) as executor:
             outcome = run_campaign(config, out, executor, checkpoint_seconds=args.checkpoint_seconds,
                                    log=bar.write, on_progress=bar)
     finally:

@@ -37,7 +37,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..decision import DEFAULT_PRESET, PRESETS
-from ..executors import available_cores
+from ..task_pools import available_cores
 from ..optimize import create_solver
 from .config import CampaignConfig
 

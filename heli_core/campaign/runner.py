@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..decision import dict_from_vector
-from ..executors import CANCEL, Executor
+from ..task_pools import CANCEL, TaskPool
 from ..optimize import create_solver
 from ..problem import HelicopterProblem
 from .config import CampaignConfig, CampaignConfigError
@@ -279,7 +279,7 @@ class CampaignProgress:
                 f"iterations after {self.elapsed:.0f} s; {measured}")
 
 
-def run_campaign(config: CampaignConfig, out: Path | str, executor: Executor, *,
+def run_campaign(config: CampaignConfig, out: Path | str, executor: TaskPool, *,
                  checkpoint_seconds: float = 30.0, log: Callable[[str], None] | None = None,
                  status_seconds: float = 60.0,
                  on_progress: Callable[[CampaignProgress], None] | None = None) -> CampaignOutcome:

@@ -290,7 +290,7 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
     return res
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def closed_loop_cost(x: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                      dist_start: np.ndarray, dist_mag: np.ndarray) -> float:
     """RMSE (or the divergence penalty), plus OPT_EFFORT_WEIGHT * IACS / T when that weight is

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .layouts import (
     C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
@@ -274,7 +275,7 @@ def _swap_columns(a: np.ndarray, i: int, j: int) -> None:
         a[r, j] = tmp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                       dist_start: np.ndarray, dist_mag: np.ndarray) -> np.ndarray:
     """closed_loop_cost of every row of X (25-parameter fuzzy vectors; continuous RK4 or
@@ -394,29 +395,72 @@ def _stage(n: int, ytmp: np.ndarray, y: np.ndarray, h: float, k: np.ndarray) -> 
             ytmp[r, j] = y[r, j] + h * k[r, j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
 def lanes_apply(opt: np.ndarray, rows: int = MIN_BLOCK_ROWS) -> bool:
     """Whether population_costs steps a population of ``rows`` lane by lane for these options."""
-    return opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5) and rows >= MIN_BLOCK_ROWS
+    return bool(opt[OPT_CONTROLLER] < 0.5 and (opt[OPT_SAMPLED] > 0.5 or opt[OPT_RK4] > 0.5)
+                and rows >= MIN_BLOCK_ROWS)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
 def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                      dist_start: np.ndarray, dist_mag: np.ndarray, threads: int) -> np.ndarray:
-    """closed_loop_cost of every row of X, bit-for-bit, spread over numba's threads: the fuzzy
-    controller's continuous RK4 and sampled loops in blocks of lanes (one block per thread,
-    ``threads`` = numba.get_num_threads(), MIN_BLOCK_ROWS to MAX_LANES candidates a block),
-    anything else, and a population too small for a block, row by row. (The thread count is an
-    argument: read inside, it keeps numba from caching.)"""
+    """closed_loop_cost of every row of X, bit-for-bit, spread over ``threads`` threads (the
+    caller passes numba.get_num_threads()): the fuzzy controller's continuous RK4 and sampled
+    loops in blocks of lanes (one block per thread, MIN_BLOCK_ROWS to MAX_LANES candidates a
+    block), anything else, and a population too small for a block, row by row.
+
+    Python threads, not a numba parfor: fuzzy_costs_lanes and closed_loop_cost release the GIL
+    (nogil), so the blocks run side by side all the same, and the warm-up has no parallel
+    function to compile (a parfor here cost 13 s of the one-time compile, and it needed both the
+    scalar and the lane trees compiled first, so it could not be compiled beside them)."""
+    X = np.ascontiguousarray(X, dtype=np.float64)
     n = X.shape[0]
     costs = np.empty(n)
-    if not lanes_apply(opt, n):
-        for i in prange(n):
-            costs[i] = closed_loop_cost(X[i], plant, eta, opt, dist_start, dist_mag)
-        return costs
-    blocks = max(min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
-    for b in prange(blocks):
-        lo = b * n // blocks
-        hi = (b + 1) * n // blocks
-        costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], plant, eta, opt, dist_start, dist_mag)
+    args = (plant, eta, opt, dist_start, dist_mag)
+    if lanes_apply(opt, n):
+        blocks = max(min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
+        spans = [(b * n // blocks, (b + 1) * n // blocks) for b in range(blocks)]
+
+        def run(lo: int, hi: int) -> None:
+            costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], *args)
+    else:
+        chunks = max(1, min(threads, n))
+        spans = [(c * n // chunks, (c + 1) * n // chunks) for c in range(chunks)]
+
+        def run(lo: int, hi: int) -> None:
+            for i in range(lo, hi):
+                costs[i] = closed_loop_cost(X[i], *args)
+    _spread(run, spans, threads)
     return costs
+
+
+def _spread(run, spans: list[tuple[int, int]], threads: int) -> None:
+    """run(lo, hi) for every span, on up to ``threads`` threads (this one included)."""
+    if threads <= 1 or len(spans) == 1:
+        for lo, hi in spans:
+            run(lo, hi)
+        return
+    pending = list(spans)
+    lock = threading.Lock()
+    errors: list[BaseException] = []
+
+    def drain() -> None:
+        while True:
+            with lock:
+                if not pending or errors:
+                    return
+                lo, hi = pending.pop(0)
+            try:
+                run(lo, hi)
+            except BaseException as exc:  # re-raised in the caller's thread
+                with lock:
+                    errors.append(exc)
+                return
+
+    helpers = [threading.Thread(target=drain, daemon=True) for _ in range(min(threads, len(spans)) - 1)]
+    for helper in helpers:
+        helper.start()
+    drain()
+    for helper in helpers:
+        helper.join()
+    if errors:
+        raise errors[0]

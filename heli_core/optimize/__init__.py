@@ -18,8 +18,10 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from ..errors import FieldError
 from .base import (
     AlgorithmInfo,
+    CountError,
     HyperParameter,
     HyperparameterError,
     IterationReport,
@@ -48,8 +50,12 @@ SOLVERS: dict[str, type[Solver]] = {
 REGISTRY: dict[str, AlgorithmInfo] = {name: cls.info for name, cls in SOLVERS.items()}
 
 
-class UnknownAlgorithmError(ValueError):
-    """An algorithm name that is not in the registry."""
+class UnknownAlgorithmError(FieldError):
+    """An algorithm name that is not in the registry; ``str(err)`` is the message alone."""
+
+    def __init__(self, message: str) -> None:
+        ValueError.__init__(self, message)
+        self._set("algorithm", message, None)
 
 
 def get_algorithm(name: str) -> AlgorithmInfo:
@@ -78,6 +84,13 @@ def create_solver(
         objective, bounds, seed=seed, popsize=popsize, maxiter=maxiter,
         hyperparameters=hyperparameters,
     )
+
+
+def check_solver_settings(name: str, *, popsize: int, maxiter: int,
+                          hyperparameters: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Algorithm `name`'s checks of a run's settings (Solver.check); the hyperparameters in full."""
+    get_algorithm(name)
+    return SOLVERS[name].check(popsize=popsize, maxiter=maxiter, hyperparameters=hyperparameters)
 
 
 def minimize(
@@ -113,6 +126,8 @@ __all__ = [
     "OptimizeResult",
     "Solver",
     "UnknownAlgorithmError",
+    "CountError",
+    "check_solver_settings",
     "create_solver",
     "get_algorithm",
     "minimize",

@@ -37,6 +37,8 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from ..errors import FieldError
+
 Objective = Callable[[np.ndarray], np.ndarray]
 Seed = int | np.random.Generator
 HyperValue = float | int
@@ -47,15 +49,16 @@ STATE_FORMAT = 1
 # --------------------------------------------------------------------------- metadata
 
 
-class HyperparameterError(ValueError):
-    """An unknown, mistyped or out-of-range hyperparameter; `name` is the offender."""
+class HyperparameterError(FieldError):
+    """An unknown, mistyped or out-of-range hyperparameter; `name` (and `field`) is the offender,
+    loc ("hyperparameters", name); ``str(err)`` is the message alone (it names the algorithm too)."""
+
+    loc_prefix = ("hyperparameters",)
 
     def __init__(self, name: str, message: str):
-        super().__init__(message)
+        ValueError.__init__(self, message)
+        self._set(name, message, None)
         self.name = name
-
-    def __reduce__(self):  # picklable across worker processes despite the two-argument __init__
-        return (type(self), (self.name, str(self)))
 
     @classmethod
     def requirement(cls, name: str, algorithm: str, must: str, value: Any) -> HyperparameterError:
@@ -230,11 +233,22 @@ def validate_bounds(bounds: Any) -> np.ndarray:
     return array
 
 
+class CountError(FieldError):
+    """popsize or maxiter below the algorithm's minimum; loc names the request's field
+    (population, iterations); ``str(err)`` is the message alone."""
+
+    REQUEST_FIELDS = {"popsize": "population", "maxiter": "iterations"}
+
+    def __init__(self, name: str, message: str):
+        ValueError.__init__(self, message)
+        self._set(name, message, (self.REQUEST_FIELDS.get(name, name),))
+
+
 def _validate_count(name: str, value: Any, minimum: int, algorithm: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)):
         raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
     if value < minimum:
-        raise ValueError(f"{name} of {algorithm} must be at least {minimum}, got {value}")
+        raise CountError(name, f"{name} of {algorithm} must be at least {minimum}, got {value}")
     return int(value)
 
 
@@ -297,10 +311,7 @@ class Solver(Iterator[IterationReport]):
         self.high = self.bounds[:, 1].copy()
         self.width = self.high - self.low
         self.dim = self.bounds.shape[0]
-        self.popsize = _validate_count("popsize", popsize, self.info.min_popsize, self.info.name)
-        self.maxiter = _validate_count("maxiter", maxiter, 1, self.info.name)
-        self.hp = validate_hyperparameters(self.info, hyperparameters)
-        self._check_configuration()
+        self._check_settings(popsize, maxiter, hyperparameters)
         self.rng = as_generator(seed)
 
         self.iteration = 0
@@ -311,6 +322,23 @@ class Solver(Iterator[IterationReport]):
         self.best_cost = math.inf
         self.stop_message: str | None = None
         self.history: list[IterationReport] = []
+
+    def _check_settings(self, popsize: Any, maxiter: Any, hyperparameters: Mapping[str, Any] | None) -> None:
+        """Counts, hyperparameters (defaults filled in) and their cross-checks, onto self."""
+        self.popsize = _validate_count("popsize", popsize, self.info.min_popsize, self.info.name)
+        self.maxiter = _validate_count("maxiter", maxiter, 1, self.info.name)
+        self.hp = validate_hyperparameters(self.info, hyperparameters)
+        self._check_configuration()
+
+    @classmethod
+    def check(cls, *, popsize: int, maxiter: int,
+              hyperparameters: Mapping[str, Any] | None = None) -> dict[str, HyperValue]:
+        """A run's settings checked as the constructor checks them, without an objective or a
+        search space (what a service checks a request with); returns the hyperparameters with
+        the defaults filled in. Raises CountError or HyperparameterError (FieldErrors)."""
+        probe = cls.__new__(cls)  # only the settings: _check_configuration reads hp and popsize
+        probe._check_settings(popsize, maxiter, hyperparameters)
+        return dict(probe.hp)
 
     # -- to implement ---------------------------------------------------------------
 

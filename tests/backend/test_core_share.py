@@ -7,7 +7,7 @@ from __future__ import annotations
 import numba
 import pytest
 
-from heli_core.executors import available_cores, core_share
+from heli_core.task_pools import available_cores, core_share
 
 from .conftest import LiveServer, long_job, make_settings, tiny_job
 

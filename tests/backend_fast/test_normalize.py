@@ -269,3 +269,23 @@ def test_cost_options_are_checked_by_heli_core_even_past_the_schema(field, value
     body = JobCreate.model_construct(**(JobCreate(**tiny_job()).model_dump() | {field: value}))
     where, message = _refusal(lambda: normalize_job(body, SETTINGS))
     assert where == (field,) and "must be " in message and repr(value) in message
+
+
+def test_a_field_error_a_route_lets_through_is_the_422_of_its_field():
+    # the service's own handlers on a bare app with one route that raises heli_core's error as is
+    from fastapi import FastAPI
+    from fastapi.testclient import TestClient
+
+    from backend.api.errors import install_error_handlers
+
+    app = FastAPI()
+    install_error_handlers(app)
+
+    @app.post("/raise")
+    def raise_option_error() -> None:
+        raise OptionError("dt", "must be between 1e-05 and 0.01, got 0.5").with_prefix("spec")
+
+    response = TestClient(app).post("/raise")
+    assert response.status_code == 422
+    assert response.json() == {"detail": [{"loc": ["body", "spec", "options", "dt"], "type": "value_error",
+                                           "msg": "spec.options.dt: must be between 1e-05 and 0.01, got 0.5"}]}

@@ -15,7 +15,7 @@ from heli_core.campaign import CampaignConfig, build_report, load_runs, run_camp
 from heli_core.campaign.cli import config_from_args
 from heli_core.campaign.runner import _payload, run_task
 from heli_core.cli import build_parser, main
-from heli_core.executors import Executor, TaskHandle
+from heli_core.task_pools import TaskPool, TaskHandle
 
 SMALL = ["--runs", "2", "--iterations", "3", "--population", "6", "--option", "t_final=2", "--seed", "5"]
 FILES = ["campaign.json", "tables.json", "report.md", "report.html", "fig8_rmse_evolution.html",
@@ -75,7 +75,7 @@ def test_the_same_campaign_on_dask_gives_the_same_runs(campaign, dask_cluster, t
     assert {k: r["best_cost"] for k, r in remote.items()} == {k: local[k]["best_cost"] for k in remote}
 
 
-class InlineExecutor(Executor):
+class InlineExecutor(TaskPool):
     """Runs each task at once in the calling thread (for the runner's own logic)."""
 
     def submit(self, fn, payload, on_event=None):

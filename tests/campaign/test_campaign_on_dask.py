@@ -13,7 +13,7 @@ import os
 import pytest
 
 from heli_core.campaign import CampaignConfig, build_report, run_campaign
-from heli_core.executors import DaskExecutor
+from heli_core.task_pools import DaskTaskPool
 
 from .test_campaign import InlineExecutor
 
@@ -26,7 +26,7 @@ def _records(out):
 
 
 def test_a_campaign_on_dask_workers_finds_what_it_finds_in_process(dask_client, tmp_path):
-    with DaskExecutor(dask_client) as executor:
+    with DaskTaskPool(dask_client) as executor:
         on_dask = run_campaign(CONFIG, tmp_path / "dask", executor, log=lambda line: None, checkpoint_seconds=1e9)
     inline = run_campaign(CONFIG, tmp_path / "inline", InlineExecutor(), log=lambda line: None)
     planned = sorted(f"{a}-{r}" for a in CONFIG.algorithms for r in range(CONFIG.runs))
@@ -47,7 +47,7 @@ def test_a_campaign_on_dask_workers_finds_what_it_finds_in_process(dask_client, 
 def test_a_campaign_on_dask_can_be_extended_in_process(dask_client, tmp_path):
     """Runs done on the cluster are skipped when the folder is run again anywhere."""
     out = tmp_path / "c"
-    with DaskExecutor(dask_client) as executor:
+    with DaskTaskPool(dask_client) as executor:
         run_campaign(CONFIG, out, executor, log=lambda line: None, checkpoint_seconds=1e9)
     again = run_campaign(CONFIG, out, InlineExecutor(), log=lambda line: None)
     assert sorted(again.skipped) == sorted(_records(out)) and not again.completed

@@ -9,13 +9,13 @@ import time
 
 import pytest
 
-from heli_core.executors import (DaskExecutor, LocalProcessExecutor, TaskError, WorkerDiedError, available_cores,
-                                 make_executor, probe_task)
+from heli_core.task_pools import (DaskTaskPool, LocalTaskPool, TaskError, WorkerDiedError, available_cores,
+                                 make_task_pool, probe_task)
 
 
 @pytest.fixture(scope="module")
 def local_executor():
-    with LocalProcessExecutor(max_workers=2) as ex:
+    with LocalTaskPool(max_workers=2) as ex:
         yield ex
 
 
@@ -86,7 +86,7 @@ def test_local_workers_cap_numba_threads(local_executor):
 
 
 def test_local_killed_worker_raises_and_the_executor_recovers():
-    with LocalProcessExecutor(max_workers=1) as ex:
+    with LocalTaskPool(max_workers=1) as ex:
         handle = kill_while_running(ex)
         with pytest.raises(Exception) as info:
             handle.result(timeout=60)
@@ -96,15 +96,15 @@ def test_local_killed_worker_raises_and_the_executor_recovers():
 
 def test_make_executor_and_bad_workers():
     with pytest.raises(ValueError, match="workers"):
-        LocalProcessExecutor(max_workers=0)
-    with make_executor(None, 1) as ex:
-        assert isinstance(ex, LocalProcessExecutor) and ex.max_workers == 1
+        LocalTaskPool(max_workers=0)
+    with make_task_pool(None, 1) as ex:
+        assert isinstance(ex, LocalTaskPool) and ex.max_workers == 1
     with pytest.raises(ValueError, match="scheduler"):
-        DaskExecutor("")
+        DaskTaskPool("")
 
 
 def test_dask_events_result_cancel_failure(dask_client):
-    with DaskExecutor(dask_client) as ex:
+    with DaskTaskPool(dask_client) as ex:
         _check_events_and_result(ex)
         _check_cancel(ex)
         _check_failure(ex)
@@ -113,8 +113,8 @@ def test_dask_events_result_cancel_failure(dask_client):
 
 
 def test_make_executor_connects_to_a_scheduler(dask_cluster):
-    with make_executor(dask_cluster.scheduler_address) as ex:
-        assert isinstance(ex, DaskExecutor)
+    with make_task_pool(dask_cluster.scheduler_address) as ex:
+        assert isinstance(ex, DaskTaskPool)
         assert ex.submit(probe_task, {"value": 3}).result(timeout=60)["value"] == 3
 
 
@@ -123,7 +123,7 @@ def test_dask_killed_worker_raises_instead_of_hanging():
 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster, \
-            distributed.Client(cluster, set_as_default=False) as client, DaskExecutor(client) as ex:
+            distributed.Client(cluster, set_as_default=False) as client, DaskTaskPool(client) as ex:
         handle = kill_while_running(ex)
         started = time.monotonic()
         with pytest.raises((WorkerDiedError, distributed.KilledWorker)):

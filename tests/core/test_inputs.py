@@ -10,7 +10,8 @@ import pytest
 from heli_core.decision import (PARAM_NAMES, PRESETS, TABLE4_BOUNDS, WIDE_BOUNDS, ParameterError,
                                 dict_from_vector, get_preset, validate_params, vector_from_dict)
 from heli_core.options import OPTION_SPECS, ModelOptions, OptionError
-from heli_core.pid import tune_pole_frequencies, DEFAULT_POLES
+from heli_core.pid import DEFAULT_POLES
+from heli_core.pid_tuning import tune_pole_frequencies
 from heli_core.scenarios import ScenarioError, get_scenario
 
 

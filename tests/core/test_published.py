@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 from heli_core.options import options_for_profile
-from heli_core.preset_data import METRIC_SCENARIOS, load_preset_files, preset_metrics
+from heli_core.preset_data import METRIC_SCENARIOS, load_preset_files
+from heli_core.preset_figures import preset_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULT_FILES = sorted((ROOT / "docs" / "results").glob("*.json"))

@@ -16,7 +16,7 @@ import warnings
 from typing import Any
 
 from heli_core.compile_notice import NOTICE
-from heli_core.executors import DaskExecutor, LocalProcessExecutor
+from heli_core.task_pools import DaskTaskPool, LocalTaskPool
 from heli_core.warmup import CASES, kernel_dispatchers, warm_up
 
 COST_SCRIPT = """
@@ -56,7 +56,7 @@ def run_cost(cache_dir: str) -> tuple[dict[str, Any], str]:
 
 # the recorded run, the cost and the population batch (the functions they call are compiled into them)
 ENTRY_POINTS = ("heli_core.kernel.loop.run_closed_loop", "heli_core.kernel.loop.closed_loop_cost",
-                "heli_core.kernel.population.population_costs")
+                "heli_core.kernel.population.fuzzy_costs_lanes")
 FRESH_WARM_UP = ("import json; from heli_core.warmup import warm_up; r = warm_up(); "
                  "print(json.dumps({'reached': r.compiled + r.loaded, 'dirs': r.cache_dirs}))")
 
@@ -78,6 +78,25 @@ def test_warm_up_reaches_the_recorded_cost_and_batch_kernels():
     assert (again.compiled, again.loaded) == ([], []) and "already in memory" in again.summary()
 
 
+def test_the_two_process_warm_up_reports_what_both_processes_reached():
+    # the command's default on two cores: a helper process takes the scalar tree (on the project's
+    # warm cache here, so both load; `make setup` runs it on a cold one before every CI's tests)
+    done = subprocess.run([sys.executable, "-m", "heli_core.warmup", "--processes", "2"], capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "kernel entry points" in done.stdout
+    script = ("import json; from heli_core.warmup import warm_up; r = warm_up(processes=2); "
+              "print(json.dumps({'reached': r.compiled + r.loaded}))")
+    fresh = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    assert fresh.returncode == 0, fresh.stderr
+    reached = json.loads(fresh.stdout.splitlines()[-1])["reached"]
+    for name in ENTRY_POINTS:
+        assert name in reached
+    bad = subprocess.run([sys.executable, "-m", "heli_core.warmup", "--processes", "3"], capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and "--processes must be 1 or 2, got 3" in bad.stderr
+
+
 def test_a_cold_cache_compiles_once_visibly_and_every_other_process_loads_it(tmp_path, monkeypatch):
     cache = str(tmp_path / "numba-cache")
     cold, cold_err = run_cost(cache)
@@ -89,7 +108,7 @@ def test_a_cold_cache_compiles_once_visibly_and_every_other_process_loads_it(tmp
     assert NOTICE not in warm_err
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", cache)  # what the worker processes inherit
-    with LocalProcessExecutor(2) as local:
+    with LocalTaskPool(2) as local:
         results = [local.submit(cost_in_this_process, None).result(timeout=300) for _ in range(2)]
     import distributed
 
@@ -98,7 +117,7 @@ def test_a_cold_cache_compiles_once_visibly_and_every_other_process_loads_it(tmp
         cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                            host="127.0.0.1", dashboard_address=None)
     try:
-        with DaskExecutor(cluster.scheduler_address) as dask:
+        with DaskTaskPool(cluster.scheduler_address) as dask:
             results.append(dask.submit(cost_in_this_process, None).result(timeout=300))
     finally:
         cluster.close(timeout=30)

@@ -8,40 +8,25 @@ names the field.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 from typing import Any
 
-from .decision import DEFAULT_PRESET, PRESETS, vector_from_dict
-from .options import DEFAULT_PROFILE, OPTION_SPECS, PROFILES, options_for_profile
-from .pid import pid_preset_for
-from .scenarios import SCENARIOS
-from .pid import PID_PRESETS
-from .simulate import PID_PRESET_NAME, ActuatorReport, simulate
+from ..decision import DEFAULT_PRESET, PRESETS, vector_from_dict
+from ..options import DEFAULT_PROFILE, PROFILES, options_for_profile
+from ..pid import pid_preset_for
+from ..scenarios import SCENARIOS
+from ..pid import PID_PRESETS
+from ..simulate import ActuatorReport, simulate
+from .inputs import CliInputError, load_json, parse_option_pairs
 
 EXIT_BAD_INPUT = 2
 
 
-class CliInputError(ValueError):
-    """Bad command-line input; printed as 'error: <field>: <message>' with exit code 2."""
-
-
-def _load_json(path: str, what: str) -> Any:
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise CliInputError(f"{what}: cannot read {path}: {exc.strerror}") from None
-    try:
-        return json.loads(text, parse_constant=lambda c: float(c))
-    except json.JSONDecodeError as exc:
-        raise CliInputError(f"{what}: {path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
-
-
 def load_params_file(path: str) -> Any:
     """A JSON object {name: value} with exactly the 25 parameters (or {"params": {...}})."""
-    data = _load_json(path, "params")
+    data = load_json(path, "params")
     if isinstance(data, dict) and "params" in data and isinstance(data["params"], dict):
         data = data["params"]
     if not isinstance(data, dict):
@@ -50,27 +35,6 @@ def load_params_file(path: str) -> Any:
         if isinstance(value, float) and not math.isfinite(value):
             raise CliInputError(f"{name}: must be finite, got {value}")
     return vector_from_dict(data)
-
-
-def parse_option_pairs(pairs: list[str] | None) -> dict[str, Any]:
-    """--option name=value pairs; values parsed as JSON (numbers, true/false) or kept as text."""
-    out: dict[str, Any] = {}
-    for pair in pairs or []:
-        if "=" not in pair:
-            raise CliInputError(f"option: expected name=value, got {pair!r}")
-        name, raw = pair.split("=", 1)
-        try:
-            value = json.loads(raw)
-        except json.JSONDecodeError:
-            value = raw
-        name = name.strip()
-        if isinstance(value, int) and not isinstance(value, bool) and _OPTION_KINDS.get(name) != "int":
-            value = float(value)
-        out[name] = value
-    return out
-
-
-_OPTION_KINDS = {spec.name: spec.kind for spec in OPTION_SPECS}
 
 
 def all_preset_names() -> list[str]:
@@ -139,7 +103,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           f"IACS={result.iacs:.3f} t_end={result.t_end:.3f} {status}")
     print(describe_actuators(result.actuators))
     if args.html:
-        from .plots import response_figure
+        from ..plots import response_figure
 
         runs, names = [result], [args.params or args.preset]
         if args.compare_pid and controller != "pid":
@@ -176,7 +140,7 @@ def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
                           "preset or without --html)")
     sim.set_defaults(func=cmd_simulate)
     try:
-        from .campaign.cli import add_campaign_command
+        from ..campaign.cli import add_campaign_command
     except ImportError:  # campaign package not installed in this checkout
         return
     add_campaign_command(subparsers)
@@ -207,7 +171,3 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     return run_guarded(args.func, args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

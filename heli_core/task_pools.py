@@ -17,7 +17,7 @@ raises the task's exception). A task whose worker dies raises a clear error from
 started raises ``concurrent.futures.CancelledError`` (locally) or distributed's
 ``CancelledError``.
 
-    with make_executor(scheduler=None, max_workers=2) as ex:      # or "tcp://host:8786"
+    with make_task_pool(scheduler=None, max_workers=2) as ex:      # or "tcp://host:8786"
         handle = ex.submit(probe_task, {"events": 3}, on_event=print)
         handle.result()
 
@@ -185,7 +185,7 @@ class TaskHandle:
             log.exception("task %s: on_event raised", self.task_id)
 
 
-class Executor(ABC):
+class TaskPool(ABC):
     """Runs tasks somewhere; events come back to the submitter through a pumping thread."""
 
     def __init__(self) -> None:
@@ -202,7 +202,7 @@ class Executor(ABC):
     def close(self) -> None:
         """Cancel what has not finished and release the workers."""
 
-    def __enter__(self) -> "Executor":
+    def __enter__(self) -> "TaskPool":
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -267,7 +267,7 @@ def _local_run(fn: TaskFn, payload: Any, task_id: str) -> Any:
         events.put((task_id, _END, None))
 
 
-class LocalProcessExecutor(Executor):
+class LocalTaskPool(TaskPool):
     """A pool of spawn-context worker processes on this machine.
 
     Events go through a multiprocessing manager's queue pumped by a thread; cancel flags
@@ -368,7 +368,7 @@ def _dask_run(fn: TaskFn, payload: Any, task_id: str, prefix: str, threads_by_ho
         events.put((task_id, _END, None))
 
 
-class DaskExecutor(Executor):
+class DaskTaskPool(TaskPool):
     """Tasks on a Dask cluster (``distributed``): events through a distributed.Queue, cancel
     through one distributed.Event per task. A task is never rerun after its worker died:
     ``result()`` raises WorkerDiedError (or KilledWorker) instead."""
@@ -462,12 +462,12 @@ class DaskExecutor(Executor):
             self.client.close()
 
 
-def make_executor(scheduler: str | None = None, max_workers: int | None = None) -> Executor:
+def make_task_pool(scheduler: str | None = None, max_workers: int | None = None) -> TaskPool:
     """Local processes (``scheduler`` None or "local"), else a Dask cluster at `scheduler`."""
     if scheduler is None or scheduler in ("", "local"):
-        return LocalProcessExecutor(max_workers)
-    return DaskExecutor(scheduler)
+        return LocalTaskPool(max_workers)
+    return DaskTaskPool(scheduler)
 
 
-__all__ = ["TaskFn", "TaskHandle", "Executor", "LocalProcessExecutor", "DaskExecutor", "make_executor",
+__all__ = ["TaskFn", "TaskHandle", "TaskPool", "LocalTaskPool", "DaskTaskPool", "make_task_pool",
            "WorkerDiedError", "TaskError", "probe_task", "cap_numba_threads", "core_share", "CANCEL"]
