@@ -13,7 +13,7 @@ import sqlite3
 from datetime import datetime, timezone
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 from heli_core.options import DEFAULT_PROFILE, PROFILES
 from heli_core.problem import MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, describe_cost
@@ -86,13 +86,35 @@ class JobCreate(BaseModel):
 
     def cost_description(self) -> str:
         """What a candidate's cost is (heli_core.problem.describe_cost)."""
-        return describe_cost(self.effort_weight, self.robust, self.robust_aggregate, self.scenario,
-                             step_check=self.step_check)
+        return cost_description(self)
 
     @model_validator(mode="before")
     @classmethod
     def _integral(cls, data: Any) -> Any:
         return integral_floats(data, ("iterations", "population", "seed"))
+
+
+# the fields of a job that say what a candidate's cost is: POST /api/cost takes them as JobCreate
+# declares them (one definition), and answers the sentence the job will carry as its `cost`
+COST_FIELDS = ("scenario", "robust", "robust_aggregate", "effort_weight", "step_check")
+CostRequest = create_model(
+    "CostRequest", __config__=ConfigDict(**_STRICT), __doc__="The cost fields of a job (JobCreate's).",
+    **{name: (JobCreate.model_fields[name].annotation, JobCreate.model_fields[name]) for name in COST_FIELDS})
+
+
+def cost_description(fields: BaseModel) -> str:
+    """What a candidate's cost is (heli_core.problem.describe_cost), from a job's cost fields."""
+    return describe_cost(fields.effort_weight, fields.robust, fields.robust_aggregate, fields.scenario,
+                         step_check=fields.step_check)
+
+
+class CostDescription(BaseModel):
+    """The sentence a job with these cost fields carries as its `cost`."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"description": "RMSE + 0.5 IACS / T, the worst over nominal, mass_half, mass_1_5, disturbance"}]})
+
+    description: str
 
 
 class IterationItem(BaseModel):

@@ -61,7 +61,8 @@ def integration_steps(options: ModelOptions) -> int:
     return options.n_steps * (options.plant_substeps if options.sampled else 1)
 
 
-def _check_scenario(name: str) -> None:
+def check_scenario(name: str) -> None:
+    """A 422 at scenario unless heli_core knows the name."""
     try:
         get_scenario(name)
     except ScenarioError as exc:
@@ -82,7 +83,7 @@ def normalize_job(body: JobCreate, settings: Settings) -> dict[str, Any]:
         raise invalid(("algorithm",), str(exc)) from None
     _at_most("iterations", body.iterations, settings.max_iterations)
     _at_most("population", body.population, settings.max_population)
-    _check_scenario(body.scenario)
+    check_scenario(body.scenario)
     options = model_options(body.options, body.profile)
     try:
         check_cost_options(body.effort_weight, body.robust_aggregate)
@@ -150,7 +151,7 @@ def normalize_simulation(body: SimulateRequest, settings: Settings,
         profile = profile if "profile" in explicit else job_request.get("profile", profile)
         if not explicit & {"options", "profile"}:  # the job's resolved options as they ran
             options = job_request["options"]
-    _check_scenario(scenario)
+    check_scenario(scenario)
     opts = model_options(options, profile)
     if integration_steps(opts) > settings.max_simulate_steps:
         raise invalid(("options", "t_final"), f"{integration_steps(opts)} integration steps (t_final / dt, or "

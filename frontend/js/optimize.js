@@ -144,15 +144,39 @@ export class OptimizeTab {
     $("#f-profile-hint").textContent = profile?.description || "";
   }
 
-  /** Say what the job will minimize, as the service's `cost` will. */
+  /** Say what the job will minimize: the service's own sentence (POST /api/cost), the `cost`
+   * the job will carry, so the form and the job page never word it differently. */
   renderCost() {
     const f = this.form.elements;
     const robust = f.robust.checked;
     f.robust_aggregate.disabled = !robust;
-    const lambda = Number(f.effort_weight.value || 0);
-    const per = lambda ? `RMSE + ${lambda} IACS / T` : "RMSE";
-    const where = robust ? `the ${f.robust_aggregate.value} over the four scenarios` : `scenario ${f.scenario.value}`;
-    $("#f-cost-summary").textContent = `Cost: ${per}, ${where}${f.step_check.checked ? "; the worse of the plant step and half of it" : ""}.`;
+    const summary = $("#f-cost-summary");
+    const body = { scenario: f.scenario.value, robust, robust_aggregate: f.robust_aggregate.value,
+                   step_check: f.step_check.checked };
+    if (f.effort_weight.value.trim() !== "") {
+      const { value, error } = readNumberField(f.effort_weight, { name: "effort_weight", ...this.costLimits() });
+      if (error) {  // the service would answer 422: say so here, without asking
+        this.costRequest?.abort();
+        summary.textContent = `Cost: fix the effort weight (${error}).`;
+        return;
+      }
+      body.effort_weight = value;
+    }
+    this.costRequest?.abort();
+    const controller = new AbortController();
+    this.costRequest = controller;
+    api.post("api/cost", body, { signal: controller.signal }).then((answer) => {
+      if (this.costRequest === controller) summary.textContent = `Cost: ${answer.description}.`;
+    }).catch((err) => {
+      if (err.name === "AbortError" || this.costRequest !== controller) return;
+      summary.textContent = `Cost: not known (${err.message}).`;
+    });
+  }
+
+  /** The effort weight's range, as the service declares it. */
+  costLimits() {
+    const limit = this.limits.effort_weight || {};
+    return { min: limit.minimum ?? 0, max: limit.maximum };
   }
 
   /** The form's number fields and hyperparameters checked against the limits the service

@@ -152,3 +152,24 @@ def test_a_job_stored_before_the_cost_fields_reads_and_runs_with_their_defaults(
     events = []
     assert run_job(JobSpec(row["id"], old, None, 1e9), lambda kind, payload: events.append(kind)) == "done"
     assert events == ["iteration", "iteration", "done"]
+
+
+def test_the_cost_route_says_what_a_job_with_those_fields_will_carry(client):
+    fields = {"scenario": "mass_half", "robust": False, "robust_aggregate": "mean", "effort_weight": 0.25,
+              "step_check": True}
+    answer = client.http.post("/api/cost", json=fields)
+    assert answer.status_code == 200, answer.text
+    description = answer.json()["description"]
+    assert description == describe_cost(0.25, False, "mean", "mass_half", step_check=True)
+    assert description.startswith("RMSE + 0.25 IACS / T, scenario mass_half; the worse")
+    job = client.submit(tiny_job(iterations=1, population=6, **fields))
+    assert job["cost"] == description
+    # defaults: plain RMSE on nominal; a bad field is the 422 of that field, as for a job
+    assert client.http.post("/api/cost", json={}).json()["description"] == "RMSE, scenario nominal"
+    for bad, loc in (({"scenario": "moon"}, ["body", "scenario"]),
+                     ({"effort_weight": 1e9}, ["body", "effort_weight"]),
+                     ({"robust": "yes"}, ["body", "robust"]),
+                     ({"iterations": 3}, ["body", "iterations"])):
+        refused = client.http.post("/api/cost", json=bad)
+        assert refused.status_code == 422, (bad, refused.text)
+        assert refused.json()["detail"][0]["loc"] == loc

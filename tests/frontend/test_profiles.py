@@ -152,8 +152,14 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     page.click("#start-job")
     page.wait_for_selector("#job-form-errors:not([hidden])")
     assert "1000" in page.inner_text("#err-effort_weight")
+    assert page.inner_text("#f-cost-summary").startswith("Cost: fix the effort weight")  # not asked: it would 422
     page.fill("#f-effort-weight", "0.5")
-    assert "the worst over the four scenarios" in page.inner_text("#f-cost-summary")
+    # the form shows the service's own sentence (POST /api/cost), the one the job will carry
+    expected = api.post("api/cost", json={"scenario": "nominal", "robust": True, "robust_aggregate": "worst",
+                                          "effort_weight": 0.5, "step_check": False}).json()["description"]
+    assert "worst over nominal, mass_half" in expected
+    page.wait_for_function("(text) => document.querySelector('#f-cost-summary').textContent === text",
+                           arg=f"Cost: {expected}.")
     page.click("#start-job")
     job_id = int(page.wait_for_function(
         "() => (/Job #(\\d+) submitted/.exec(document.querySelector('#job-form-status').textContent) || [])[1]"
@@ -166,3 +172,4 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     assert request["options"]["rotor_limits"] is True and request["options"]["t_final"] == SHORT["t_final"]
     page.wait_for_selector(f"#job-row-{job_id}[data-status=completed]")
     assert job["cost"] in page.inner_text(f"#job-row-{job_id} .job-cost")
+    assert job["cost"] == expected  # what the form said before the job existed

@@ -16,8 +16,9 @@ from ...db import HISTORY_COLUMNS
 from ...jobs import JobConflict
 
 from ...core.config import MAX_SQLITE_INT
-from ...schemas import IterationItem, JobCreate, JobList, JobPublic, Status
-from ...validation import normalize_job
+from ...schemas import (CostDescription, CostRequest, IterationItem, JobCreate, JobList, JobPublic, Status,
+                        cost_description)
+from ...validation import check_scenario, normalize_job
 from ..deps import JobsDep, SettingsDep
 from ..errors import CONFLICT, NOT_FOUND, QUEUE_FULL, TOO_LARGE
 from ..fairness import client_of
@@ -33,6 +34,15 @@ JobId = Annotated[int, Path(ge=1, le=MAX_SQLITE_INT, description="job id")]
              responses={**QUEUE_FULL, **TOO_LARGE})
 async def create_job(body: JobCreate, request: Request, jobs: JobsDep, settings: SettingsDep) -> JobPublic:
     return jobs.submit(normalize_job(body, settings), client_of(request))
+
+
+@router.post("/cost", response_model=CostDescription, summary="Describe a job's cost",
+             description="The sentence a job with these cost fields (those of POST /api/jobs) carries as its "
+                         "`cost`: what a candidate's cost is. The job form shows it as the fields change.",
+             responses={**TOO_LARGE})
+async def describe_cost_route(body: CostRequest) -> CostDescription:
+    check_scenario(body.scenario)
+    return CostDescription(description=cost_description(body))
 
 
 @router.get("/jobs", response_model=JobList, summary="List jobs, newest first")
