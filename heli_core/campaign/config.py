@@ -13,8 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..decision import WIDE_BOUNDS
-from ..optimize import REGISTRY, HyperparameterError, create_solver, get_algorithm
+from ..optimize import REGISTRY, HyperparameterError, check_solver_settings, get_algorithm
 from ..optimize.base import validate_hyperparameters
 from ..options import DEFAULT_PROFILE, ModelOptions, options_for_profile
 from ..errors import FieldError
@@ -27,10 +26,6 @@ QUICK = {"runs": 3, "iterations": 20, "population": 10}  # every algorithm, the 
 # what must match for a rerun to resume a campaign folder (runs and algorithms may change)
 RESUME_FIELDS = ("iterations", "population", "seed", "bound_policy", "robust", "scenario", "options",
                  "step_check", "profile", "effort_weight", "robust_aggregate", "step_tolerance")
-
-
-def _never_called(X: np.ndarray) -> np.ndarray:  # solvers evaluate nothing before the first next()
-    raise AssertionError("the configuration check must not evaluate")
 
 
 class CampaignConfigError(FieldError):
@@ -110,8 +105,8 @@ class CampaignConfig:
                            {alg: {k: checked[alg][k] for k in values} for alg, values in self.hyperparameters.items()})
         for name in self.algorithms:  # the solvers' own checks (e.g. ICA: n_imperialists <= popsize / 2)
             try:
-                create_solver(name, _never_called, WIDE_BOUNDS, seed=0, popsize=self.population,
-                              maxiter=self.iterations, hyperparameters=self.hyperparameters.get(name))
+                check_solver_settings(name, popsize=self.population, maxiter=self.iterations,
+                                      hyperparameters=self.hyperparameters.get(name))
             except HyperparameterError as exc:
                 given = exc.name in self.hyperparameters.get(name, {})
                 raise CampaignConfigError("hyperparameters" if given else "population", f"{name}: {exc}") from None
