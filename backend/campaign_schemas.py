@@ -13,17 +13,16 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from heli_core.options import DEFAULT_PROFILE
-from heli_core.problem import MAX_EFFORT_WEIGHT
 
 from .core.config import MAX_SQLITE_INT
-from .schemas import (_STRICT, HARD_MAX_ITERATIONS, HARD_MAX_POPULATION, PROFILE_DESCRIPTION, BoundPolicy, Name,
-                      ProfileName, RobustAggregate, Status, integral_floats)
+from .schemas import (_STRICT, CostFields, HARD_MAX_ITERATIONS, HARD_MAX_POPULATION, PROFILE_DESCRIPTION, BoundPolicy, Name,
+                      ProfileName, Status, integral_floats)
 
 HARD_MAX_RUNS = 1000  # runs per algorithm; HELITUNE_MAX_CAMPAIGN_EVALUATIONS bounds the product
 CampaignStatus = Literal["running", "completed", "failed", "cancelled"]
 
 
-class CampaignCreate(BaseModel):
+class CampaignCreate(CostFields):
     """N runs of each algorithm, each a job (CampaignConfig of heli_core.campaign)."""
 
     model_config = ConfigDict(**_STRICT, json_schema_extra={"examples": [
@@ -50,15 +49,10 @@ class CampaignCreate(BaseModel):
     hyperparameters: Annotated[dict[Name, Annotated[dict[Name, float], Field(max_length=64)]],
                                Field(max_length=64)] = Field(
         default_factory=dict, description="{algorithm: {name: number}}; missing ones take their default")
-    scenario: Name = Field("nominal", description="a name from GET /api/scenarios")
     profile: ProfileName = Field(DEFAULT_PROFILE, description=PROFILE_DESCRIPTION)
     options: Annotated[dict[Name, Any], Field(max_length=64)] = Field(
         default_factory=dict, description="model options {name: value} (GET /api/options)")
     bound_policy: BoundPolicy = Field("paper", description="search bounds (as for jobs)")
-    robust: bool = Field(False, description="cost over the four scenarios (see robust_aggregate)")
-    robust_aggregate: RobustAggregate = Field("mean", description="with robust: mean or worst")
-    effort_weight: float = Field(0.0, ge=0.0, le=MAX_EFFORT_WEIGHT, description="lambda of RMSE + lambda IACS / T")
-    step_check: bool = Field(False, description="the worse of the plant step and half of it (3x the work)")
     label: Annotated[str, Field(max_length=200)] | None = None
 
     @model_validator(mode="before")

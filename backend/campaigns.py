@@ -52,7 +52,7 @@ class CampaignNotFound(JobNotFound):
 
 def _job_body(body: CampaignCreate, algorithm: str) -> JobCreate:
     fields = ("iterations", "population", "scenario", "profile", "options", "bound_policy", "robust",
-              "robust_aggregate", "effort_weight", "step_check")
+              "robust_aggregate", "effort_weight", "step_check", "step_tolerance")
     return JobCreate(algorithm=algorithm, hyperparameters=body.hyperparameters.get(algorithm, {}), seed=0,
                      **{name: getattr(body, name) for name in fields})
 
@@ -96,7 +96,8 @@ def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[Campai
             runs=body.runs, iterations=body.iterations, population=body.population,
             seed=body.seed if body.seed is not None else secrets.randbits(32), algorithms=tuple(requests),
             bound_policy=body.bound_policy, robust=body.robust, scenario=body.scenario, options=body.options,
-            hyperparameters=body.hyperparameters, step_check=body.step_check, profile=body.profile,
+            hyperparameters=body.hyperparameters, step_check=body.step_check, step_tolerance=body.step_tolerance,
+            profile=body.profile,
             effort_weight=body.effort_weight, robust_aggregate=body.robust_aggregate)
     except (CampaignConfigError, ValueError) as exc:
         raise invalid(domain_loc(exc), str(exc)) from None

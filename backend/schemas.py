@@ -13,10 +13,10 @@ import sqlite3
 from datetime import datetime, timezone
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from heli_core.options import DEFAULT_PROFILE, PROFILES
-from heli_core.problem import MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, describe_cost
+from heli_core.problem import MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, STEP_PENALTY, describe_cost
 
 from .core.config import MAX_SQLITE_INT
 
@@ -43,7 +43,29 @@ HARD_MAX_ITERATIONS = 1_000_000  # Settings may only lower these (max_iterations
 HARD_MAX_POPULATION = 100_000
 
 
-class JobCreate(BaseModel):
+STEP_TOLERANCE_DESCRIPTION = (f"with step_check: a candidate whose cost moves by more than this when the plant step "
+                              f"is halved costs {STEP_PENALTY:g} more (a step-dependent controller is not one to "
+                              f"publish); null: no penalty")
+
+
+class CostFields(BaseModel):
+    """What a candidate's cost is: the fields every job and campaign carries, declared once here
+    (JobCreate, CampaignCreate and POST /api/cost's body inherit them)."""
+
+    model_config = ConfigDict(**_STRICT)
+
+    scenario: Name = Field("nominal", description="a name from GET /api/scenarios")
+    robust: bool = Field(False, description="cost over the four scenarios (see robust_aggregate)")
+    robust_aggregate: RobustAggregate = Field("mean", description="with robust: the mean or the worst over "
+                                                                  "the four scenarios")
+    effort_weight: float = Field(0.0, ge=0.0, le=MAX_EFFORT_WEIGHT,
+                                 description="lambda of the cost RMSE + lambda IACS / T per scenario (0: RMSE)")
+    step_check: bool = Field(False, description="also simulate with the plant step halved and cost the worse "
+                                                "of the two (three times the simulations)")
+    step_tolerance: float | None = Field(None, gt=0.0, le=1.0, description=STEP_TOLERANCE_DESCRIPTION)
+
+
+class JobCreate(CostFields):
     """One optimization run: an algorithm of heli_core.optimize on the helicopter objective."""
 
     model_config = ConfigDict(**_STRICT, json_schema_extra={"examples": [
@@ -68,21 +90,13 @@ class JobCreate(BaseModel):
                                         "at most HELITUNE_MAX_POPULATION (200)")
     seed: int | None = Field(None, ge=0, le=MAX_SEED,
                              description="random seed (up to 2^64 - 1); null: the service draws one and stores it")
-    scenario: Name = Field("nominal", description="a name from GET /api/scenarios")
     options: Annotated[dict[Name, Any], Field(max_length=64)] = Field(
         default_factory=dict, description="model options {name: value} (GET /api/options); missing ones "
                                           "take their default")
     bound_policy: BoundPolicy = Field("paper", description="search bounds: the paper's per-algorithm "
                                                            "choice, Table 4 for all, or [0, 200] for all")
-    robust: bool = Field(False, description="cost over the four scenarios (see robust_aggregate)")
     label: Annotated[str, Field(max_length=200)] | None = None
     profile: ProfileName = Field(DEFAULT_PROFILE, description=PROFILE_DESCRIPTION)
-    effort_weight: float = Field(0.0, ge=0.0, le=MAX_EFFORT_WEIGHT,
-                                 description="lambda of the cost RMSE + lambda IACS / T per scenario (0: RMSE)")
-    robust_aggregate: RobustAggregate = Field("mean", description="with robust: the mean or the worst over "
-                                                                  "the four scenarios")
-    step_check: bool = Field(False, description="also simulate with the plant step halved and cost the worse "
-                                                "of the two (three times the simulations)")
 
     def cost_description(self) -> str:
         """What a candidate's cost is (heli_core.problem.describe_cost)."""
@@ -94,18 +108,14 @@ class JobCreate(BaseModel):
         return integral_floats(data, ("iterations", "population", "seed"))
 
 
-# the fields of a job that say what a candidate's cost is: POST /api/cost takes them as JobCreate
-# declares them (one definition), and answers the sentence the job will carry as its `cost`
-COST_FIELDS = ("scenario", "robust", "robust_aggregate", "effort_weight", "step_check")
-CostRequest = create_model(
-    "CostRequest", __config__=ConfigDict(**_STRICT), __doc__="The cost fields of a job (JobCreate's).",
-    **{name: (JobCreate.model_fields[name].annotation, JobCreate.model_fields[name]) for name in COST_FIELDS})
+class CostRequest(CostFields):
+    """POST /api/cost: the cost fields of a job, nothing else."""
 
 
 def cost_description(fields: BaseModel) -> str:
     """What a candidate's cost is (heli_core.problem.describe_cost), from a job's cost fields."""
     return describe_cost(fields.effort_weight, fields.robust, fields.robust_aggregate, fields.scenario,
-                         step_check=fields.step_check)
+                         step_check=fields.step_check, step_tolerance=fields.step_tolerance)
 
 
 class CostDescription(BaseModel):

@@ -69,6 +69,17 @@ def check_scenario(name: str) -> None:
         raise invalid(("scenario",), str(exc)) from None
 
 
+def check_cost_fields(body: Any) -> None:
+    """A job's cost fields as heli_core checks them (the scenario apart), 422s naming the field."""
+    try:
+        check_cost_options(body.effort_weight, body.robust_aggregate, step_tolerance=body.step_tolerance)
+    except CostOptionError as exc:
+        raise domain_error(exc) from None
+    if body.step_tolerance is not None and not body.step_check:
+        raise invalid(("step_tolerance",), "needs step_check (the tolerance is on the cost's move when the step "
+                                           "is halved)")
+
+
 def _at_most(field: str, value: int, limit: int, setting: str = "") -> None:
     if value > limit:
         setting = setting or f"HELITUNE_MAX_{field.upper()}"
@@ -85,10 +96,7 @@ def normalize_job(body: JobCreate, settings: Settings) -> dict[str, Any]:
     _at_most("population", body.population, settings.max_population)
     check_scenario(body.scenario)
     options = model_options(body.options, body.profile)
-    try:
-        check_cost_options(body.effort_weight, body.robust_aggregate)
-    except CostOptionError as exc:
-        raise domain_error(exc) from None
+    check_cost_fields(body)
     try:  # the solver's own checks: ranges, kinds, cross-checks against the population
         hyperparameters = check_solver_settings(body.algorithm, popsize=body.population, maxiter=body.iterations,
                                                 hyperparameters=body.hyperparameters)

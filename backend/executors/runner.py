@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 
 from heli_core.optimize import Solver, create_solver
-from heli_core.options import ModelOptions
 from heli_core.problem import HelicopterProblem
 
 from .base import JobSpec
@@ -53,11 +52,7 @@ class EvaluationLog:
 def build_solver(request: dict[str, Any], log: EvaluationLog | None = None) -> Solver:
     """The job's solver on its objective (through `log` when given); the cost fields a stored
     request may predate take their defaults."""
-    problem = HelicopterProblem(scenario=request["scenario"], options=ModelOptions.from_dict(request["options"]),
-                                robust=request["robust"], bound_policy=request["bound_policy"],
-                                step_check=request.get("step_check", False),
-                                effort_weight=request.get("effort_weight", 0.0),
-                                robust_aggregate=request.get("robust_aggregate", "mean"))
+    problem = HelicopterProblem.from_dict(request)
     objective = problem
     if log is not None:
         log.objective = problem

@@ -24,7 +24,7 @@ const SORT_KEYS = {
 };
 const NUMBER_FIELDS = [
   { name: "iterations", integer: true }, { name: "population", integer: true },
-  { name: "seed", integer: true }, { name: "effort_weight" },
+  { name: "seed", integer: true }, { name: "effort_weight" }, { name: "step_tolerance" },
 ];
 
 /** What a job's status line says now (it follows the job until it ends). */
@@ -38,7 +38,7 @@ export function jobStatusLine(job, verb = "submitted") {
 }
 
 const FORM_FIELDS = ["algorithm", "iterations", "population", "seed", "scenario", "bound_policy", "label", "robust",
-  "profile", "effort_weight", "robust_aggregate", "step_check"];
+  "profile", "effort_weight", "robust_aggregate", "step_check", "step_tolerance"];
 
 export class OptimizeTab {
   constructor() {
@@ -73,7 +73,8 @@ export class OptimizeTab {
     fillProfileSelect($("#f-profile"), catalog.profiles);
     $("#f-profile").addEventListener("change", () => this.profileChanged());
     this.profileChanged();
-    for (const id of ["#f-robust", "#f-effort-weight", "#f-robust-aggregate", "#f-step-check", "#f-scenario"]) {
+    for (const id of ["#f-robust", "#f-effort-weight", "#f-robust-aggregate", "#f-step-check", "#f-step-tolerance",
+      "#f-scenario"]) {
       $(id).addEventListener("input", () => this.renderCost());
     }
     this.renderCost();
@@ -153,14 +154,16 @@ export class OptimizeTab {
     const summary = $("#f-cost-summary");
     const body = { scenario: f.scenario.value, robust, robust_aggregate: f.robust_aggregate.value,
                    step_check: f.step_check.checked };
-    if (f.effort_weight.value.trim() !== "") {
-      const { value, error } = readNumberField(f.effort_weight, { name: "effort_weight", ...this.costLimits() });
+    for (const name of ["effort_weight", "step_tolerance"]) {
+      const input = f[name];
+      if (input.value.trim() === "") continue;
+      const { value, error } = readNumberField(input, { name, ...this.costLimits(name) });
       if (error) {  // the service would answer 422: say so here, without asking
         this.costRequest?.abort();
-        summary.textContent = `Cost: fix the effort weight (${error}).`;
+        summary.textContent = `Cost: fix the ${name.replace("_", " ")} (${error}).`;
         return;
       }
-      body.effort_weight = value;
+      body[name] = value;
     }
     this.costRequest?.abort();
     const controller = new AbortController();
@@ -173,10 +176,12 @@ export class OptimizeTab {
     });
   }
 
-  /** The effort weight's range, as the service declares it. */
-  costLimits() {
-    const limit = this.limits.effort_weight || {};
-    return { min: limit.minimum ?? 0, max: limit.maximum };
+  /** A cost field's range, as the service declares it (or the input's own min and max). */
+  costLimits(name) {
+    const limit = this.limits[name] || {};
+    const input = this.form.elements[name];
+    return { min: limit.minimum ?? (input.min !== "" ? input.min : undefined),
+             max: limit.maximum ?? (input.max !== "" ? input.max : undefined) };
   }
 
   /** The form's number fields and hyperparameters checked against the limits the service
@@ -229,6 +234,8 @@ export class OptimizeTab {
     };
     const effort = this.readNumber(f.effort_weight);
     if (effort !== undefined) body.effort_weight = effort;
+    const tolerance = this.readNumber(f.step_tolerance);
+    if (tolerance !== undefined) body.step_tolerance = tolerance;
     const iterations = this.readNumber(f.iterations, { integer: true });
     const population = this.readNumber(f.population, { integer: true });
     if (iterations !== undefined) body.iterations = iterations;

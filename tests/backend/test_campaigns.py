@@ -253,3 +253,15 @@ def test_a_killed_service_resumes_its_campaign_to_the_tables_of_an_uninterrupted
         assert without_timing(resumed) == without_timing(uninterrupted)
     finally:
         second.stop()
+
+
+def test_a_campaign_takes_the_step_tolerance_and_each_of_its_jobs_carries_it(client):
+    created = create(client, tiny_campaign(algorithms=["pso"], runs=1, iterations=2, step_check=True,
+                                           step_tolerance=0.05))
+    assert created["config"]["step_tolerance"] == 0.05 and "differ by more than 0.05" in created["cost"]
+    final = wait_campaign(client, created["id"], lambda c: c["status"] == "completed", what="the campaign")
+    (run,) = final["runs"]
+    job = client.job(run["job_id"])
+    assert job["request"]["step_tolerance"] == 0.05 and job["cost"] == created["cost"]
+    refused = client.http.post("/api/campaigns", json=tiny_campaign(step_tolerance=0.05))  # without step_check
+    assert refused.status_code == 422 and refused.json()["detail"][0]["loc"] == ["body", "step_tolerance"]

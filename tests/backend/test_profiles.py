@@ -8,11 +8,11 @@ import pytest
 from backend.core.config import Settings
 from backend.db import Database
 from backend.executors.base import JobSpec
-from backend.executors.runner import run_job
+from backend.executors.runner import build_solver, run_job
 from backend.schemas import JobCreate, JobPublic
 from backend.validation import normalize_job
 from heli_core.decision import PRESETS, vector_from_dict
-from heli_core.options import PROFILES, options_for_profile
+from heli_core.options import PROFILES, ModelOptions, options_for_profile
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESETS
 from heli_core.problem import HelicopterProblem, describe_cost
 from heli_core.simulate import simulate
@@ -173,3 +173,27 @@ def test_the_cost_route_says_what_a_job_with_those_fields_will_carry(client):
         refused = client.http.post("/api/cost", json=bad)
         assert refused.status_code == 422, (bad, refused.text)
         assert refused.json()["detail"][0]["loc"] == loc
+
+
+def test_a_job_takes_the_step_tolerance_campaigns_have_and_its_worker_minimizes_that_cost(client):
+    body = tiny_job(iterations=2, population=6, seed=3, step_check=True, step_tolerance=0.02,
+                    options={"t_final": 1.5, "dt": 0.004})
+    job = client.wait_finished(client.submit(body)["id"], timeout=180)
+    assert job["status"] == "completed", job
+    assert job["request"]["step_tolerance"] == 0.02
+    assert job["cost"] == describe_cost(0.0, False, "mean", "nominal", step_check=True, step_tolerance=0.02)
+    assert "differ by more than 0.02" in job["cost"]
+    options = ModelOptions.from_dict(job["request"]["options"])
+    penalised = HelicopterProblem(options=options, step_check=True, step_tolerance=0.02)
+    best = vector_from_dict(job["best_params"])
+    assert penalised(best)[0] == pytest.approx(job["best_cost"], rel=1e-12)
+    # a stored request from before the field (none in it) still builds its solver: no tolerance
+    old = {key: value for key, value in job["request"].items() if key != "step_tolerance"}
+    assert build_solver(old).objective.step_tolerance is None
+    for bad, words in (({"step_tolerance": 0.02}, "needs step_check"),
+                       ({"step_check": True, "step_tolerance": 0.0}, "greater than 0"),
+                       ({"step_check": True, "step_tolerance": 2.0}, "less than or equal to 1")):
+        refused = client.http.post("/api/jobs", json=tiny_job(**bad))
+        assert refused.status_code == 422, refused.text
+        detail = refused.json()["detail"][0]
+        assert detail["loc"] == ["body", "step_tolerance"] and words in detail["msg"], detail

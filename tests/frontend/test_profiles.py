@@ -154,10 +154,13 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     assert "1000" in page.inner_text("#err-effort_weight")
     assert page.inner_text("#f-cost-summary").startswith("Cost: fix the effort weight")  # not asked: it would 422
     page.fill("#f-effort-weight", "0.5")
+    page.check("#f-step-check")
+    page.fill("#f-step-tolerance", "0.05")
     # the form shows the service's own sentence (POST /api/cost), the one the job will carry
     expected = api.post("api/cost", json={"scenario": "nominal", "robust": True, "robust_aggregate": "worst",
-                                          "effort_weight": 0.5, "step_check": False}).json()["description"]
-    assert "worst over nominal, mass_half" in expected
+                                          "effort_weight": 0.5, "step_check": True,
+                                          "step_tolerance": 0.05}).json()["description"]
+    assert "worst over nominal, mass_half" in expected and "differ by more than 0.05" in expected
     page.wait_for_function("(text) => document.querySelector('#f-cost-summary').textContent === text",
                            arg=f"Cost: {expected}.")
     page.click("#start-job")
@@ -167,8 +170,8 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     job = wait_job(api, job_id, timeout=120)
     assert job["status"] == "completed", job
     request = job["request"]
-    assert (request["profile"], request["effort_weight"], request["robust_aggregate"]) == \
-        (rig_profile["name"], 0.5, "worst")
+    assert (request["profile"], request["effort_weight"], request["robust_aggregate"], request["step_check"],
+            request["step_tolerance"]) == (rig_profile["name"], 0.5, "worst", True, 0.05)
     assert request["options"]["rotor_limits"] is True and request["options"]["t_final"] == SHORT["t_final"]
     page.wait_for_selector(f"#job-row-{job_id}[data-status=completed]")
     assert job["cost"] in page.inner_text(f"#job-row-{job_id} .job-cost")

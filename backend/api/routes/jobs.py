@@ -18,7 +18,7 @@ from ...jobs import JobConflict
 from ...core.config import MAX_SQLITE_INT
 from ...schemas import (CostDescription, CostRequest, IterationItem, JobCreate, JobList, JobPublic, Status,
                         cost_description)
-from ...validation import check_scenario, normalize_job
+from ...validation import check_cost_fields, check_scenario, normalize_job
 from ..deps import JobsDep, SettingsDep
 from ..errors import CONFLICT, NOT_FOUND, QUEUE_FULL, TOO_LARGE
 from ..fairness import client_of
@@ -42,6 +42,7 @@ async def create_job(body: JobCreate, request: Request, jobs: JobsDep, settings:
              responses={**TOO_LARGE})
 async def describe_cost_route(body: CostRequest) -> CostDescription:
     check_scenario(body.scenario)
+    check_cost_fields(body)
     return CostDescription(description=cost_description(body))
 
 
