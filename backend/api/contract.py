@@ -34,14 +34,15 @@ from ..schemas import MAX_SEED
 
 SOURCES = ("params", "preset", "job_id")
 OPTION_RULES = "the model options' own rules (after the profile): controller_rate_hz 0 or >= 10 Hz; rotor_thrust_min < rotor_thrust_max; at most 2,000,000 plant steps per simulation"
+COST_RULES = ["step_tolerance (a number) needs step_check: true"]
 JOB_RULES = ["iterations x population x integration steps (t_final / dt, or t_final x controller_rate_hz x "
              "plant_substeps; x4 when robust, x3 with the step check) <= HELITUNE_MAX_JOB_STEPS", OPTION_RULES,
              "the solvers' cross-checks (missing hyperparameters at their defaults): ga elite_count < population; "
-             "ica n_imperialists <= population // 2; bat f_min <= f_max; aco archive_size != 1"]
+             "ica n_imperialists <= population // 2; bat f_min <= f_max; aco archive_size != 1", *COST_RULES]
 CAMPAIGN_RULES = ["every algorithm's run is a job: the job rules above for each (its work bound, its "
                   "hyperparameters' cross-checks), and population >= each algorithm's min_popsize "
                   "(GET /api/algorithms)", "runs x algorithms x iterations x population <= "
-                  "HELITUNE_MAX_CAMPAIGN_EVALUATIONS", OPTION_RULES]
+                  "HELITUNE_MAX_CAMPAIGN_EVALUATIONS", OPTION_RULES, *COST_RULES]
 SIMULATE_RULES = ["integration steps (t_final / dt, or t_final x controller_rate_hz x plant_substeps) <= "
                   "HELITUNE_MAX_SIMULATE_STEPS", OPTION_RULES,
                   "job_id: the job exists (else 404) and has parameters (else 409)"]
@@ -129,6 +130,15 @@ def campaign_create_schema(base: dict[str, Any], settings: Settings) -> dict[str
     return schema
 
 
+def cost_request_schema(base: dict[str, Any]) -> dict[str, Any]:
+    """CostRequest (POST /api/cost) with the registry's scenario names (what it accepts, except COST_RULES)."""
+    schema = copy.deepcopy(base)
+    schema["properties"]["scenario"] |= {"enum": list(SCENARIOS)}
+    schema["additionalProperties"] = False
+    schema["x-cross-field-rules"] = COST_RULES
+    return schema
+
+
 def simulate_schema(base: dict[str, Any], settings: Settings, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """SimulateRequest (and the viewer's sources, with `extra` properties) as one branch per source."""
     common = {k: copy.deepcopy(v) for k, v in base["properties"].items() if k not in SOURCES and k != "controller"}
@@ -178,6 +188,8 @@ def contract_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
     for name in ("CampaignCreate",):
         if name in schemas:
             schemas[name] = campaign_create_schema(schemas[name], settings)
+    if "CostRequest" in schemas:
+        schemas["CostRequest"] = cost_request_schema(schemas["CostRequest"])
     if "SimulateRequest" in schemas:
         schemas["SimulateRequest"] = simulate_schema(schemas["SimulateRequest"], settings)
     for name in ("ViewerSource", "ViewerLoadRequest"):

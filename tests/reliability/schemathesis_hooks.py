@@ -76,10 +76,19 @@ def breaks_campaign_rules(campaign: dict) -> bool:
                                    "hyperparameters": hyperparameters.get(info.name, {})}) for info in infos)
 
 
+def breaks_cost_rules(body: dict) -> bool:
+    """A job's, a campaign's or POST /api/cost's body with a step_tolerance but no step check."""
+    tolerance = body.get("step_tolerance")
+    return (isinstance(tolerance, (int, float)) and not isinstance(tolerance, bool)
+            and body.get("step_check") is not True)
+
+
 def keeps_the_schema_only_rules(body) -> bool:
     """False for a body that breaks one of the rules JSON Schema cannot state."""
     if not isinstance(body, dict):
         return True
+    if breaks_cost_rules(body):
+        return False
     if "algorithms" in body:  # a campaign: its evaluation bound holds at this server's limits
         return not breaks_campaign_rules(body)
     if "algorithm" in body:  # the work bound holds for every schema-valid job at this server's limits
