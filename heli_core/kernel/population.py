@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Callable
 
 import numpy as np
 from numba import njit
@@ -433,7 +434,7 @@ def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
     return costs
 
 
-def _spread(run, spans: list[tuple[int, int]], threads: int) -> None:
+def _spread(run: Callable[[int, int], None], spans: list[tuple[int, int]], threads: int) -> None:
     """run(lo, hi) for every span, on up to ``threads`` threads (this one included)."""
     if threads <= 1 or len(spans) == 1:
         for lo, hi in spans:
