@@ -342,8 +342,8 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
             for m in range(substeps):
                 _plant_rk4_lanes(width, y, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt, dist_start, dist_mag)
                 _limits_lanes(width, y, opt)
-            for j in range(width):
-                for r in range(Y_FILTER, N_STATE_FUZZY):
+            for r in range(Y_FILTER, N_STATE_FUZZY):  # lanes innermost: contiguous, vectorized
+                for j in range(width):
                     y[r, j] += dt * k1[r, j]
         else:
             h = 0.5 * dt
@@ -353,8 +353,8 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
             _rhs_lanes(width, t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k3, scratch_sig, phi)
             _stage(width, ytmp, y, dt, k3)
             _rhs_lanes(width, t + dt, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k4, scratch_sig, phi)
-            for j in range(width):
-                for r in range(N_STATE_FUZZY):
+            for r in range(N_STATE_FUZZY):  # lanes innermost: contiguous, vectorized
+                for j in range(width):
                     y[r, j] += dt / 6.0 * (k1[r, j] + 2.0 * k2[r, j] + 2.0 * k3[r, j] + k4[r, j])
             _limits_lanes(width, y, opt)
         if _any_diverged(n, y, limit, bad):
@@ -391,8 +391,8 @@ def _padded(n: int) -> int:
 @njit(cache=True, error_model="numpy", inline="always")
 def _stage(n: int, ytmp: np.ndarray, y: np.ndarray, h: float, k: np.ndarray) -> None:
     """An RK4 stage's state, y + h k, for every lane."""
-    for j in range(n):
-        for r in range(N_STATE_FUZZY):
+    for r in range(N_STATE_FUZZY):  # lanes innermost: contiguous, vectorized
+        for j in range(n):
             ytmp[r, j] = y[r, j] + h * k[r, j]
 
 
