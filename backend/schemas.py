@@ -64,6 +64,11 @@ class CostFields(BaseModel):
                                                 "of the two (three times the simulations)")
     step_tolerance: float | None = Field(None, gt=0.0, le=1.0, description=STEP_TOLERANCE_DESCRIPTION)
 
+    def cost_description(self) -> str:
+        """What a candidate's cost is (heli_core.problem.describe_cost)."""
+        return describe_cost(self.effort_weight, self.robust, self.robust_aggregate, self.scenario,
+                             step_check=self.step_check, step_tolerance=self.step_tolerance)
+
 
 class JobCreate(CostFields):
     """One optimization run: an algorithm of heli_core.optimize on the helicopter objective."""
@@ -98,10 +103,6 @@ class JobCreate(CostFields):
     label: Annotated[str, Field(max_length=200)] | None = None
     profile: ProfileName = Field(DEFAULT_PROFILE, description=PROFILE_DESCRIPTION)
 
-    def cost_description(self) -> str:
-        """What a candidate's cost is (heli_core.problem.describe_cost)."""
-        return cost_description(self)
-
     @model_validator(mode="before")
     @classmethod
     def _integral(cls, data: Any) -> Any:
@@ -110,12 +111,6 @@ class JobCreate(CostFields):
 
 class CostRequest(CostFields):
     """POST /api/cost: the cost fields of a job, nothing else."""
-
-
-def cost_description(fields: BaseModel) -> str:
-    """What a candidate's cost is (heli_core.problem.describe_cost), from a job's cost fields."""
-    return describe_cost(fields.effort_weight, fields.robust, fields.robust_aggregate, fields.scenario,
-                         step_check=fields.step_check, step_tolerance=fields.step_tolerance)
 
 
 class CostDescription(BaseModel):

@@ -66,7 +66,7 @@ def check_scenario(name: str) -> None:
     try:
         get_scenario(name)
     except ScenarioError as exc:
-        raise invalid(("scenario",), str(exc)) from None
+        raise domain_error(exc) from None
 
 
 def check_cost_fields(body: Any) -> None:
@@ -91,7 +91,7 @@ def normalize_job(body: JobCreate, settings: Settings) -> dict[str, Any]:
     try:
         get_algorithm(body.algorithm)
     except UnknownAlgorithmError as exc:
-        raise invalid(("algorithm",), str(exc)) from None
+        raise domain_error(exc) from None
     _at_most("iterations", body.iterations, settings.max_iterations)
     _at_most("population", body.population, settings.max_population)
     check_scenario(body.scenario)

@@ -10,16 +10,15 @@ Loc = tuple[Any, ...]  # ("options", "dt"), ("hyperparameters", "w0"), ("algorit
 
 
 class FieldError(ValueError):
-    """``str(err)`` is "field: message"; ``err.field`` names the field and ``err.loc`` its place
-    in a request (by default the class's ``loc_prefix`` and then the field)."""
+    """``str(err)`` is "field: message" (the message alone where the class's ``field_in_text`` is
+    False: its messages name the field themselves); ``err.field`` names the field and ``err.loc``
+    its place in a request (by default the class's ``loc_prefix`` and then the field)."""
 
     loc_prefix: Loc = ()
+    field_in_text = True
 
     def __init__(self, field: str, message: str, loc: Loc | None = None) -> None:
-        super().__init__(f"{field}: {message}")
-        self._set(field, message, loc)
-
-    def _set(self, field: str, message: str, loc: Loc | None) -> None:
+        super().__init__(f"{field}: {message}" if self.field_in_text else message)
         self.field = field
         self.message = message
         self.loc: Loc = tuple(loc) if loc is not None else (*self.loc_prefix, field)

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import time
@@ -152,7 +151,7 @@ def _start_scalar_helper(cases: tuple[WarmupCase, ...]) -> subprocess.Popen:
 
     names = ",".join(case.controller for case in cases)
     return subprocess.Popen([sys.executable, "-m", "heli_core.warmup", "--scalar-part", names],
-                            stdout=subprocess.PIPE, text=True, env=os.environ.copy())
+                            stdout=subprocess.PIPE, text=True)
 
 
 def warm_up(cases: tuple[WarmupCase, ...] = CASES, processes: int = 1) -> WarmupReport:

@@ -53,9 +53,10 @@ REGISTRY: dict[str, AlgorithmInfo] = {name: cls.info for name, cls in SOLVERS.it
 class UnknownAlgorithmError(FieldError):
     """An algorithm name that is not in the registry; ``str(err)`` is the message alone."""
 
+    field_in_text = False
+
     def __init__(self, message: str) -> None:
-        ValueError.__init__(self, message)
-        self._set("algorithm", message, None)
+        super().__init__("algorithm", message)
 
 
 def get_algorithm(name: str) -> AlgorithmInfo:

@@ -54,10 +54,10 @@ class HyperparameterError(FieldError):
     loc ("hyperparameters", name); ``str(err)`` is the message alone (it names the algorithm too)."""
 
     loc_prefix = ("hyperparameters",)
+    field_in_text = False
 
     def __init__(self, name: str, message: str):
-        ValueError.__init__(self, message)
-        self._set(name, message, None)
+        super().__init__(name, message)
         self.name = name
 
     @classmethod
@@ -238,10 +238,10 @@ class CountError(FieldError):
     (population, iterations); ``str(err)`` is the message alone."""
 
     REQUEST_FIELDS = {"popsize": "population", "maxiter": "iterations"}
+    field_in_text = False
 
     def __init__(self, name: str, message: str):
-        ValueError.__init__(self, message)
-        self._set(name, message, (self.REQUEST_FIELDS.get(name, name),))
+        super().__init__(name, message, (self.REQUEST_FIELDS.get(name, name),))
 
 
 def _validate_count(name: str, value: Any, minimum: int, algorithm: str) -> int:

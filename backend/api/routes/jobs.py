@@ -16,8 +16,7 @@ from ...db import HISTORY_COLUMNS
 from ...jobs import JobConflict
 
 from ...core.config import MAX_SQLITE_INT
-from ...schemas import (CostDescription, CostRequest, IterationItem, JobCreate, JobList, JobPublic, Status,
-                        cost_description)
+from ...schemas import CostDescription, CostRequest, IterationItem, JobCreate, JobList, JobPublic, Status
 from ...validation import check_cost_fields, check_scenario, normalize_job
 from ..deps import JobsDep, SettingsDep
 from ..errors import CONFLICT, NOT_FOUND, QUEUE_FULL, TOO_LARGE
@@ -43,7 +42,7 @@ async def create_job(body: JobCreate, request: Request, jobs: JobsDep, settings:
 async def describe_cost_route(body: CostRequest) -> CostDescription:
     check_scenario(body.scenario)
     check_cost_fields(body)
-    return CostDescription(description=cost_description(body))
+    return CostDescription(description=body.cost_description())
 
 
 @router.get("/jobs", response_model=JobList, summary="List jobs, newest first")
