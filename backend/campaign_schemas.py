@@ -15,14 +15,14 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from heli_core.options import DEFAULT_PROFILE
 
 from .core.config import MAX_SQLITE_INT
-from .schemas import (_STRICT, CostFields, HARD_MAX_ITERATIONS, HARD_MAX_POPULATION, PROFILE_DESCRIPTION, BoundPolicy, Name,
+from .schemas import (_STRICT, Cost, HARD_MAX_ITERATIONS, HARD_MAX_POPULATION, PROFILE_DESCRIPTION, BoundPolicy, Name,
                       ProfileName, Status, integral_floats)
 
 HARD_MAX_RUNS = 1000  # runs per algorithm; HELITUNE_MAX_CAMPAIGN_EVALUATIONS bounds the product
 CampaignStatus = Literal["running", "completed", "failed", "cancelled"]
 
 
-class CampaignCreate(CostFields):
+class CampaignCreate(BaseModel):
     """N runs of each algorithm, each a job (CampaignConfig of heli_core.campaign)."""
 
     model_config = ConfigDict(**_STRICT, json_schema_extra={"examples": [
@@ -31,7 +31,7 @@ class CampaignCreate(CostFields):
         {"algorithms": ["mpso", "pso", "ga", "aco", "ica", "gwo", "bat", "de"], "runs": 25, "iterations": 500,
          "population": 30, "seed": 0, "label": "the paper's campaign"},
         {"algorithms": ["mpso", "de"], "runs": 4, "iterations": 100, "population": 20, "profile": "rig",
-         "robust": True, "robust_aggregate": "worst", "effort_weight": 0.01,
+         "cost": {"robust": True, "robust_aggregate": "worst", "effort_weight": 0.01},
          "hyperparameters": {"de": {"F": 0.6}}},
     ]})
 
@@ -54,6 +54,7 @@ class CampaignCreate(CostFields):
         default_factory=dict, description="model options {name: value} (GET /api/options)")
     bound_policy: BoundPolicy = Field("paper", description="search bounds (as for jobs)")
     label: Annotated[str, Field(max_length=200)] | None = None
+    cost: Cost = Field(default_factory=Cost, description="what every run's candidates cost (as for jobs)")
 
     @model_validator(mode="before")
     @classmethod

@@ -20,22 +20,20 @@ from collections import defaultdict
 from datetime import datetime, timezone
 from typing import Any
 
-from fastapi.exceptions import RequestValidationError
-
-from heli_core.campaign import CampaignConfig, CampaignConfigError
+from heli_core.campaign import CampaignConfig
 from heli_core.campaign.report import label as algorithm_label
 from heli_core.campaign.service_support import convergence_bands, render_campaign_report, run_record
 from heli_core.campaign.stats import summary
 from heli_core.decision import PARAM_NAMES
-from heli_core.optimize import REGISTRY, HyperparameterError
-from heli_core.optimize.base import validate_hyperparameters
+from heli_core.errors import FieldError
+from heli_core.spec import upgrade
 
 from .core.config import Settings
 from .db import ACTIVE_STATUSES
 from .jobs import JobConflict, JobManager, JobNotFound, QueueFull
 from .campaign_schemas import AlgorithmProgress, CampaignCreate, CampaignPublic, CampaignRun
-from .schemas import JobCreate, JobPublic
-from .validation import domain_loc, invalid, normalize_job
+from .schemas import JobPublic
+from .validation import _at_most, domain_error, invalid, spec_limits
 
 log = logging.getLogger("helitune.campaigns")
 PROGRESS_INTERVAL = 0.25  # [s] progress-only campaign messages on its stream, at most this often
@@ -50,57 +48,24 @@ class CampaignNotFound(JobNotFound):
 # --------------------------------------------------------------------------- validation
 
 
-def _job_body(body: CampaignCreate, algorithm: str) -> JobCreate:
-    fields = ("iterations", "population", "scenario", "profile", "options", "bound_policy", "robust",
-              "robust_aggregate", "effort_weight", "step_check", "step_tolerance")
-    return JobCreate(algorithm=algorithm, hyperparameters=body.hyperparameters.get(algorithm, {}), seed=0,
-                     **{name: getattr(body, name) for name in fields})
-
-
-def _in_campaign(exc: RequestValidationError, algorithm: str, given: dict[str, Any]) -> RequestValidationError:
-    """A job's 422 as the campaign's: algorithm -> algorithms, hyperparameters.x ->
-    hyperparameters.<alg>.x, and a default hyperparameter the population breaks -> population
-    (as CampaignConfig says it)."""
-    errors = []
-    for error in exc.errors():
-        loc, msg = list(error["loc"]), error["msg"]
-        if loc[1:2] == ["algorithm"]:
-            loc[1] = "algorithms"
-        elif loc[1:2] == ["hyperparameters"] and len(loc) > 2 and loc[2] not in given:
-            loc, msg = ["body", "population"], f"population: {algorithm}: {msg.partition(': ')[2] or msg}"
-        elif loc[1:2] == ["hyperparameters"]:
-            loc.insert(2, algorithm)
-        elif loc[1:2] == ["population"]:
-            msg = f"population: {algorithm}: {msg.partition(': ')[2] or msg}"
-        errors.append(error | {"loc": tuple(loc), "msg": msg})
-    return RequestValidationError(errors)
-
-
 def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[CampaignConfig, dict[str, dict[str, Any]]]:
-    """The campaign as it will run (CampaignConfig, seed drawn) and each algorithm's job request;
-    every job check of POST /api/jobs applies to each algorithm, then the campaign's work bound."""
-    requests = {}
-    for algorithm in dict.fromkeys(name.strip().lower() for name in body.algorithms):
-        try:
-            requests[algorithm] = normalize_job(_job_body(body, algorithm), settings)
-        except RequestValidationError as exc:
-            raise _in_campaign(exc, algorithm, body.hyperparameters.get(algorithm, {})) from None
-    for algorithm, values in body.hyperparameters.items():  # those of algorithms the campaign does not run
-        if algorithm in REGISTRY and algorithm not in requests:
-            try:
-                validate_hyperparameters(REGISTRY[algorithm], values)
-            except HyperparameterError as exc:
-                raise invalid(("hyperparameters", algorithm, exc.name), f"{algorithm}: {exc}") from None
+    """The campaign as it will run (CampaignConfig, seed drawn) and each algorithm's job spec
+    (CampaignConfig.spec, seed 0 until a run gets its own): heli_core's checks, each FieldError a
+    422 at its own loc; then every job limit of POST /api/jobs for each algorithm, then the
+    campaign's evaluation bound."""
+    _at_most("iterations", body.iterations, settings.max_iterations, "HELITUNE_MAX_ITERATIONS")
+    _at_most("population", body.population, settings.max_population, "HELITUNE_MAX_POPULATION")
     try:
         config = CampaignConfig(
             runs=body.runs, iterations=body.iterations, population=body.population,
-            seed=body.seed if body.seed is not None else secrets.randbits(32), algorithms=tuple(requests),
-            bound_policy=body.bound_policy, robust=body.robust, scenario=body.scenario, options=body.options,
-            hyperparameters=body.hyperparameters, step_check=body.step_check, step_tolerance=body.step_tolerance,
-            profile=body.profile,
-            effort_weight=body.effort_weight, robust_aggregate=body.robust_aggregate)
-    except (CampaignConfigError, ValueError) as exc:
-        raise invalid(domain_loc(exc), str(exc)) from None
+            seed=body.seed if body.seed is not None else secrets.randbits(32),
+            algorithms=tuple(dict.fromkeys(name.strip().lower() for name in body.algorithms)),
+            bound_policy=body.bound_policy, cost=body.cost.to_spec(), options=body.options,
+            hyperparameters=body.hyperparameters, profile=body.profile)
+        requests = {algorithm: config.spec(algorithm).check(spec_limits(settings)).to_dict()
+                    for algorithm in config.algorithms}
+    except FieldError as exc:
+        raise domain_error(exc) from None
     total = config.runs * len(config.algorithms) * config.iterations * config.population
     if total > settings.max_campaign_evaluations:
         raise invalid(("runs",), f"runs x algorithms x iterations x population = {total:.3g} candidate evaluations "
@@ -272,7 +237,7 @@ class CampaignManager:
         if row is None or row["status"] != "running":
             return
         config = CampaignConfig.from_dict(json.loads(row["config"]))
-        requests = json.loads(row["job_requests"])
+        requests = {alg: upgrade(request) for alg, request in json.loads(row["job_requests"]).items()}
         runs = self.db.campaign_runs(campaign_id)
         created = {(r["run_algorithm"], r["run_index"]) for r in runs}
         active = sum(r["status"] in ACTIVE_STATUSES for r in runs)
@@ -282,10 +247,11 @@ class CampaignManager:
             if (alg, run) in created:
                 continue
             seed = config.run_seed(alg, run)
-            request = requests[alg] | {"seed": seed, "label": f"campaign {campaign_id}: {alg} run {run}"}
+            request = requests[alg] | {"seed": seed}
             try:
                 self.jobs.submit(request, row["client"], on_created=lambda job_id, alg=alg, run=run, seed=seed:
-                                 self.db.add_campaign_run(campaign_id, alg, run, seed, job_id))
+                                 self.db.add_campaign_run(campaign_id, alg, run, seed, job_id),
+                                 label=f"campaign {campaign_id}: {alg} run {run}")
             except QueueFull as exc:  # the queue or the client is full: the next job end tries again
                 log.info("campaign %d waits: %s", campaign_id, exc)
                 break

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sqlite3
 import threading
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,7 @@ import numpy as np
 STATUSES = ("queued", "running", "completed", "failed", "cancelled", "interrupted")
 ACTIVE_STATUSES = ("queued", "running")
 TERMINAL_STATUSES = ("completed", "failed", "cancelled", "interrupted")
-SCHEMA_VERSION = 2  # 2: jobs.attempts, jobs.client
+SCHEMA_VERSION = 3  # 2: jobs.attempts, jobs.client; 3: requests stored as OptimizationSpec (cost nested)
 
 _STATUS_LIST = ", ".join(f"'{s}'" for s in STATUSES)
 SCHEMA = f"""
@@ -69,9 +69,31 @@ JOB_COLUMNS = frozenset({
     "label", "status", "iteration", "best_cost", "best_params", "nfev", "elapsed", "started_at",
     "finished_at", "error", "message", "worker_pid", "cancel_requested", "resumed_from", "attempts",
 })
-MIGRATIONS = {  # from version n to n + 1
+
+
+def _specs_from_requests(conn: sqlite3.Connection) -> None:
+    """Version 2 -> 3: every job's request becomes its OptimizationSpec dict (the cost fields nested
+    under "cost", the label only in its column), and every campaign's config (CampaignConfig format 2)
+    and per-algorithm job requests likewise. Values are kept as they were (json without float
+    round-off: the seeds above 2**63 stay exact)."""
+    from heli_core.campaign.config import upgrade_config
+    from heli_core.spec import upgrade
+
+    jobs = conn.execute("SELECT id, request FROM jobs").fetchall()
+    for job_id, request in jobs:
+        conn.execute("UPDATE jobs SET request = ? WHERE id = ?", (json.dumps(upgrade(json.loads(request))), job_id))
+    if conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'campaigns'").fetchone():
+        for campaign_id, config, requests in conn.execute("SELECT id, config, job_requests FROM campaigns").fetchall():
+            specs = {alg: upgrade(request) for alg, request in json.loads(requests).items()}
+            conn.execute("UPDATE campaigns SET config = ?, job_requests = ? WHERE id = ?",
+                         (json.dumps(upgrade_config(json.loads(config))), json.dumps(specs), campaign_id))
+
+
+# from version n to n + 1: SQL statements, or a function of the connection (inside the transaction)
+MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
     1: ["ALTER TABLE jobs ADD COLUMN attempts TEXT NOT NULL DEFAULT '[]' CHECK (json_valid(attempts))",
         "ALTER TABLE jobs ADD COLUMN client TEXT"],
+    2: [_specs_from_requests],
 }
 HISTORY_COLUMNS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t")
 
@@ -142,7 +164,10 @@ class Database:
         with self.transaction():
             for step in range(version or SCHEMA_VERSION, SCHEMA_VERSION):  # an older file: migrate in place
                 for statement in MIGRATIONS[step]:
-                    self._conn.execute(statement)
+                    if callable(statement):
+                        statement(self._conn)
+                    else:
+                        self._conn.execute(statement)
             for statement in (SCHEMA + CAMPAIGN_SCHEMA).split(";"):
                 if statement.strip():
                     self._conn.execute(statement)
@@ -190,12 +215,14 @@ class Database:
 
     # -- jobs ------------------------------------------------------------------------
 
-    def create_job(self, request: Mapping[str, Any], created_at: float, client: str | None = None) -> sqlite3.Row:
+    def create_job(self, request: Mapping[str, Any], created_at: float, client: str | None = None,
+                   label: str | None = None) -> sqlite3.Row:
+        """Store a job: its spec (OptimizationSpec.to_dict) as is, queued."""
         with self.transaction() as conn:
             cursor = conn.execute(
                 "INSERT INTO jobs (label, status, request, iterations, created_at, client) "
                 "VALUES (?, 'queued', ?, ?, ?, ?)",
-                (request.get("label"), json.dumps(request, allow_nan=False), int(request["iterations"]), created_at,
+                (label, json.dumps(request, allow_nan=False), int(request["iterations"]), created_at,
                  client),
             )
             return conn.execute("SELECT * FROM jobs WHERE id = ?", (cursor.lastrowid,)).fetchone()

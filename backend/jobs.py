@@ -153,8 +153,8 @@ class JobManager:
         return [JobPublic.from_row(row) for row in rows], total
 
     def submit(self, request: dict[str, Any], client: str | None = None,
-               on_created: Callable[[int], None] | None = None) -> JobPublic:
-        """Store a normalized request (backend.validation.normalize_job) and queue it;
+               on_created: Callable[[int], None] | None = None, label: str | None = None) -> JobPublic:
+        """Store a job's spec (backend.validation.normalize_job) and queue it;
         `on_created(job_id)` runs in the same transaction as the insert (a campaign links its run)."""
         queued = self.db.count_status("queued")
         if queued >= self.settings.max_queued:
@@ -163,7 +163,7 @@ class JobManager:
             raise QueueFull(f"this client has {active} queued or running jobs (HELITUNE_CLIENT_MAX_ACTIVE_JOBS); "
                             f"wait for one to end or cancel one")
         with self.db.transaction():
-            row = self.db.create_job(request, time.time(), client)
+            row = self.db.create_job(request, time.time(), client, label)
             if on_created is not None:
                 on_created(row["id"])
         self.executor.submit(JobSpec(row["id"], request, None, self.settings.checkpoint_seconds))

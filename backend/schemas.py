@@ -11,12 +11,15 @@ from __future__ import annotations
 import json
 import sqlite3
 from datetime import datetime, timezone
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from pydantic import create_model
+
+from heli_core.cost import CostSpec
+from heli_core.spec import upgrade
 from heli_core.options import DEFAULT_PROFILE, PROFILES
-from heli_core.problem import MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, STEP_PENALTY, describe_cost
 
 from .core.config import MAX_SQLITE_INT
 
@@ -24,7 +27,6 @@ Status = Literal["queued", "running", "completed", "failed", "cancelled", "inter
 BoundPolicy = Literal["paper", "table4", "wide"]
 Name = Annotated[str, Field(min_length=1, max_length=64)]
 ProfileName = Literal[tuple(PROFILES)]  # type: ignore[valid-type]  # heli_core.options.PROFILES
-RobustAggregate = Literal[ROBUST_AGGREGATES]  # type: ignore[valid-type]
 PROFILE_DESCRIPTION = ("model profile from GET /api/profiles: its option values, then `options` on top "
                        "(individual options win)")
 
@@ -43,44 +45,57 @@ HARD_MAX_ITERATIONS = 1_000_000  # Settings may only lower these (max_iterations
 HARD_MAX_POPULATION = 100_000
 
 
-STEP_TOLERANCE_DESCRIPTION = (f"with step_check: a candidate whose cost moves by more than this when the plant step "
-                              f"is halved costs {STEP_PENALTY:g} more (a step-dependent controller is not one to "
-                              f"publish); null: no penalty")
-
-
-class CostFields(BaseModel):
-    """What a candidate's cost is: the fields every job and campaign carries, declared once here
-    (JobCreate, CampaignCreate and POST /api/cost's body inherit them)."""
+class CostBase(BaseModel):
+    """The request shape of heli_core.cost.CostSpec; ``cost_model`` derives its fields."""
 
     model_config = ConfigDict(**_STRICT)
+    spec_class: ClassVar[type[CostSpec]] = CostSpec
 
-    scenario: Name = Field("nominal", description="a name from GET /api/scenarios")
-    robust: bool = Field(False, description="cost over the four scenarios (see robust_aggregate)")
-    robust_aggregate: RobustAggregate = Field("mean", description="with robust: the mean or the worst over "
-                                                                  "the four scenarios")
-    effort_weight: float = Field(0.0, ge=0.0, le=MAX_EFFORT_WEIGHT,
-                                 description="lambda of the cost RMSE + lambda IACS / T per scenario (0: RMSE)")
-    step_check: bool = Field(False, description="also simulate with the plant step halved and cost the worse "
-                                                "of the two (three times the simulations)")
-    step_tolerance: float | None = Field(None, gt=0.0, le=1.0, description=STEP_TOLERANCE_DESCRIPTION)
+    def to_spec(self) -> CostSpec:
+        return self.spec_class(**self.model_dump())
 
     def cost_description(self) -> str:
-        """What a candidate's cost is (heli_core.problem.describe_cost)."""
-        return describe_cost(self.effort_weight, self.robust, self.robust_aggregate, self.scenario,
-                             step_check=self.step_check, step_tolerance=self.step_tolerance)
+        """What a candidate's cost is (CostSpec.describe)."""
+        return self.to_spec().describe()
 
 
-class JobCreate(CostFields):
+def cost_model(spec: type[CostSpec] = CostSpec, name: str = "Cost") -> type[CostBase]:
+    """The pydantic model of a CostSpec: a field per cost field, with its kind, limits, default and
+    description (CostSpec declares them once; a subclass with one more field gets one more here)."""
+    definitions: dict[str, Any] = {}
+    for info in spec.fields_info():
+        annotation: Any = {"bool": bool, "float": float}.get(info.kind) or Literal[info.choices]  # type: ignore[valid-type]
+        limits: dict[str, float] = {}
+        if info.low is not None:
+            limits["gt" if info.low_open else "ge"] = info.low
+        if info.high is not None:
+            limits["le"] = info.high
+        if info.nullable:
+            annotation = annotation | None
+        definitions[info.name] = (annotation, Field(info.default, title=info.label, description=info.description,
+                                                    **limits))
+    model = create_model(name, __base__=CostBase, __doc__=f"What a candidate's cost is ({spec.__name__}): "
+                                                          f"{spec.__doc__.split(':', 1)[-1].strip()}", **definitions)
+    model.__module__ = __name__
+    model.spec_class = spec
+    return model
+
+
+Cost = cost_model()
+
+
+class JobCreate(BaseModel):
     """One optimization run: an algorithm of heli_core.optimize on the helicopter objective."""
 
     model_config = ConfigDict(**_STRICT, json_schema_extra={"examples": [
         {"algorithm": "mpso", "hyperparameters": {"elimination_period": 20}, "iterations": 100,
-         "population": 30, "seed": 1, "scenario": "nominal", "options": {"t_final": 20.0},
-         "bound_policy": "paper", "robust": False, "label": "MPSO, paper settings"},
+         "population": 30, "seed": 1, "cost": {"scenario": "nominal"}, "options": {"t_final": 20.0},
+         "bound_policy": "paper", "label": "MPSO, paper settings"},
         {"algorithm": "pso", "iterations": 20, "population": 10, "seed": 7,
          "options": {"t_final": 2.0, "dt": 0.002}},
-        {"algorithm": "de", "iterations": 50, "population": 20, "profile": "rig", "robust": True,
-         "robust_aggregate": "worst", "effort_weight": 0.01, "label": "rig, worst case with effort"},
+        {"algorithm": "de", "iterations": 50, "population": 20, "profile": "rig",
+         "cost": {"robust": True, "robust_aggregate": "worst", "effort_weight": 0.01},
+         "label": "rig, worst case with effort"},
     ]})
 
     algorithm: Name = Field(description="a name from GET /api/algorithms")
@@ -102,15 +117,21 @@ class JobCreate(CostFields):
                                                            "choice, Table 4 for all, or [0, 200] for all")
     label: Annotated[str, Field(max_length=200)] | None = None
     profile: ProfileName = Field(DEFAULT_PROFILE, description=PROFILE_DESCRIPTION)
+    cost: Cost = Field(default_factory=Cost, description="what a candidate's cost is (GET /api/cost-fields); "
+                                                         "missing fields take their default")
 
     @model_validator(mode="before")
     @classmethod
     def _integral(cls, data: Any) -> Any:
         return integral_floats(data, ("iterations", "population", "seed"))
 
+    @classmethod
+    def from_spec(cls, spec: dict[str, Any], label: str | None) -> "JobCreate":
+        """The request as run, from the stored spec (OptimizationSpec.to_dict)."""
+        return cls.model_validate({k: v for k, v in spec.items() if k != "spec_version"} | {"label": label})
 
-class CostRequest(CostFields):
-    """POST /api/cost: the cost fields of a job, nothing else."""
+    def cost_description(self) -> str:
+        return self.cost.cost_description()
 
 
 class CostDescription(BaseModel):
@@ -195,7 +216,8 @@ class JobPublic(BaseModel):
         def when(value: float | None) -> datetime | None:
             return None if value is None else datetime.fromtimestamp(value, timezone.utc)
 
-        request = JobCreate.model_validate_json(row["request"])  # rows older than a field get its default
+        # the stored spec; a row stored before specs (version 0) is read as its spec (heli_core.spec.upgrade)
+        request = JobCreate.from_spec(upgrade(json.loads(row["request"])), row["label"])
         return cls(
             id=row["id"], label=row["label"], status=row["status"], request=request,
             cost=request.cost_description(),

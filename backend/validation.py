@@ -16,12 +16,11 @@ from fastapi.exceptions import RequestValidationError
 
 from heli_core.decision import ParameterError, dict_from_vector
 from heli_core.errors import FieldError
-from heli_core.optimize import UnknownAlgorithmError, check_solver_settings, get_algorithm
 from heli_core.options import ModelOptions, OptionError, ProfileError, options_for_profile
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESETS
-from heli_core.problem import ROBUST_SCENARIOS, CostOptionError, check_cost_options
 from heli_core.scenarios import ScenarioError, get_scenario
 from heli_core.simulate import resolve_params
+from heli_core.spec import Limit, OptimizationSpec, SpecLimits
 
 from .core.config import Settings
 from .jobs import JobConflict
@@ -45,11 +44,15 @@ def domain_error(exc: FieldError) -> RequestValidationError:
     return invalid(exc.loc, str(exc))
 
 
-def model_options(values: dict[str, Any], profile: str) -> ModelOptions:
-    """The profile's options with ``values`` on top (individual options win)."""
+def _no_huge_integers(values: dict[str, Any]) -> None:
     for name, value in values.items():  # heli_core's float checks overflow on huge integers
         if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 1000:
             raise invalid(("options", name), f"must be a number, got an integer of {value.bit_length()} bits")
+
+
+def model_options(values: dict[str, Any], profile: str) -> ModelOptions:
+    """The profile's options with ``values`` on top (individual options win)."""
+    _no_huge_integers(values)
     try:
         return options_for_profile(profile, values)
     except (OptionError, ProfileError) as exc:
@@ -69,51 +72,36 @@ def check_scenario(name: str) -> None:
         raise domain_error(exc) from None
 
 
-def check_cost_fields(body: Any) -> None:
-    """A job's cost fields as heli_core checks them (the scenario apart), 422s naming the field."""
+def spec_limits(settings: Settings) -> SpecLimits:
+    """The Settings' bounds of one job, named as the messages name them."""
+    return SpecLimits(iterations=Limit(settings.max_iterations, "HELITUNE_MAX_ITERATIONS"),
+                      population=Limit(settings.max_population, "HELITUNE_MAX_POPULATION"),
+                      work_steps=Limit(settings.max_job_steps, "HELITUNE_MAX_JOB_STEPS"))
+
+
+def job_spec(body: JobCreate, settings: Settings, seed: int | None = None) -> OptimizationSpec:
+    """The request as it will run: heli_core's OptimizationSpec, built and checked (seed drawn when
+    null, hyperparameters and options filled in); a 422 naming the field otherwise."""
+    _no_huge_integers(body.options)
+    chosen = seed if seed is not None else body.seed
     try:
-        check_cost_options(body.effort_weight, body.robust_aggregate, step_tolerance=body.step_tolerance)
-    except CostOptionError as exc:
+        return OptimizationSpec.build(
+            algorithm=body.algorithm, iterations=body.iterations, population=body.population,
+            seed=chosen if chosen is not None else secrets.randbits(32), hyperparameters=body.hyperparameters,
+            cost=body.cost.to_spec(), options=body.options, profile=body.profile, bound_policy=body.bound_policy,
+            limits=spec_limits(settings))
+    except FieldError as exc:
         raise domain_error(exc) from None
-    if body.step_tolerance is not None and not body.step_check:
-        raise invalid(("step_tolerance",), "needs step_check (the tolerance is on the cost's move when the step "
-                                           "is halved)")
 
 
-def _at_most(field: str, value: int, limit: int, setting: str = "") -> None:
+def _at_most(field: str, value: int, limit: int, setting: str) -> None:
     if value > limit:
-        setting = setting or f"HELITUNE_MAX_{field.upper()}"
         raise invalid((field,), f"must be at most {limit} ({setting}), got {value}")
 
 
 def normalize_job(body: JobCreate, settings: Settings) -> dict[str, Any]:
-    """The request as it will run: checked, seed drawn, hyperparameters and options filled in."""
-    try:
-        get_algorithm(body.algorithm)
-    except UnknownAlgorithmError as exc:
-        raise domain_error(exc) from None
-    _at_most("iterations", body.iterations, settings.max_iterations)
-    _at_most("population", body.population, settings.max_population)
-    check_scenario(body.scenario)
-    options = model_options(body.options, body.profile)
-    check_cost_fields(body)
-    try:  # the solver's own checks: ranges, kinds, cross-checks against the population
-        hyperparameters = check_solver_settings(body.algorithm, popsize=body.population, maxiter=body.iterations,
-                                                hyperparameters=body.hyperparameters)
-    except FieldError as exc:  # HyperparameterError, CountError (population below the minimum)
-        raise domain_error(exc) from None
-    simulations = (len(ROBUST_SCENARIOS) if body.robust else 1) * (3 if body.step_check else 1)  # dt/2: 2x
-    work = body.iterations * body.population * integration_steps(options) * simulations
-    if work > settings.max_job_steps:
-        raise invalid(("iterations",), f"iterations x population x integration steps x simulations per "
-                                       f"candidate ({simulations}) = {work:.3g} exceeds HELITUNE_MAX_JOB_STEPS = "
-                                       f"{settings.max_job_steps:.3g}; use fewer iterations, a smaller "
-                                       f"population, a shorter t_final or a larger dt")
-    return body.model_dump() | {
-        "seed": body.seed if body.seed is not None else secrets.randbits(32),
-        "hyperparameters": hyperparameters,
-        "options": options.to_dict(),
-    }
+    """What a job stores: its checked spec, as is (OptimizationSpec.to_dict)."""
+    return job_spec(body, settings).to_dict()
 
 
 @dataclass(frozen=True)
@@ -155,7 +143,7 @@ def normalize_simulation(body: SimulateRequest, settings: Settings,
         assert job_request is not None, "the caller looks the job up"
         if job_params is None:
             raise JobConflict(f"job {body.job_id} has no parameters yet")
-        scenario = scenario if "scenario" in explicit else job_request["scenario"]
+        scenario = scenario if "scenario" in explicit else job_request["cost"]["scenario"]
         profile = profile if "profile" in explicit else job_request.get("profile", profile)
         if not explicit & {"options", "profile"}:  # the job's resolved options as they ran
             options = job_request["options"]

@@ -29,6 +29,12 @@ class FieldError(ValueError):
         nested.loc = (*prefix, *self.loc)
         return nested
 
+    def at(self, *loc: Any) -> "FieldError":
+        """The same error at another place of a request (loc replaced)."""
+        moved = copy.copy(self)
+        moved.loc = tuple(loc)
+        return moved
+
     def __reduce__(self):  # picklable across worker processes despite the two-argument __init__
         return (_rebuild, (type(self), ValueError.__str__(self), self.__dict__))
 

@@ -14,43 +14,26 @@ times the simulations.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
-from .pid import N_PID_PARAMS
-import math
-
 from . import kernel as K
-from .errors import FieldError
+from .cost import (COST_FIELD_NAMES, MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, ROBUST_SCENARIOS, STEP_PENALTY,
+                   CostOptionError, CostSpec, describe_cost)
+from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
 from .options import ModelOptions
-from .scenarios import SCENARIOS, get_scenario
+from .pid import N_PID_PARAMS
+from .scenarios import SCENARIOS
 from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost, pack
 
 BOUND_POLICIES = ("paper", "table4", "wide")
 PAPER_BOUNDED_ALGORITHMS = frozenset({"mpso", "aco", "ica"})
-ROBUST_SCENARIOS = ("nominal", "mass_half", "mass_1_5", "disturbance")
-ROBUST_AGGREGATES = ("mean", "worst")
-MAX_EFFORT_WEIGHT = 1000.0
-STEP_PENALTY = 1.0  # added to a candidate whose cost moves by more than step_tolerance (step check)
-
-
-class CostOptionError(FieldError):
-    """A bad cost option (effort weight, robust aggregate or scenarios); names the field."""
-
-
-def describe_cost(effort_weight: float = 0.0, robust: bool = False, robust_aggregate: str = "mean",
-                  scenario: str = "nominal", robust_scenarios: tuple[str, ...] = ROBUST_SCENARIOS,
-                  step_check: bool = False, step_tolerance: float | None = None) -> str:
-    """One line that says what a candidate's cost is, for reports and job pages."""
-    per = "RMSE" if effort_weight == 0 else f"RMSE + {effort_weight:g} IACS / T"
-    where = (f"the {robust_aggregate} over {', '.join(robust_scenarios)}" if robust else f"scenario {scenario}")
-    check = "; the worse of the plant step and half of it" if step_check else ""
-    if step_check and step_tolerance is not None:
-        check += f", + {STEP_PENALTY:g} when the two differ by more than {step_tolerance:g}"
-    return f"{per}, {where}{check}"
+CONTROLLERS = ("fuzzy", "pid")
+__all__ = ["BOUND_POLICIES", "CONTROLLERS", "COST_FIELD_NAMES", "CostOptionError", "CostSpec", "HelicopterProblem",
+           "MAX_EFFORT_WEIGHT", "OUT_OF_DOMAIN_COST", "ROBUST_AGGREGATES", "ROBUST_SCENARIOS", "STEP_PENALTY",
+           "bounds_for", "check_robust_scenarios", "describe_cost"]
 
 
 def bounds_for(algorithm: str, bound_policy: str = "paper") -> np.ndarray:
@@ -66,44 +49,59 @@ def bounds_for(algorithm: str, bound_policy: str = "paper") -> np.ndarray:
 OUT_OF_DOMAIN_COST = 2.0 * K.DIVERGED_COST
 
 
-@dataclass
 class HelicopterProblem:
-    """Callable objective ``X (n, 25) -> (n,)`` with the scenario and model options fixed."""
+    """Callable objective ``X (n, 25) -> (n,)`` with the cost (a CostSpec), the model options and
+    the bound policy fixed. The cost's fields may also be given one by one
+    (``HelicopterProblem(robust=True, effort_weight=0.01)``) and read back as attributes
+    (``problem.robust``); ``controller="pid"``: X holds the 9 PID gains (the baseline tuned on the
+    same cost); ``robust_scenarios`` (not a request field) replaces the robust cost's four."""
 
-    scenario: str = "nominal"
-    options: ModelOptions = field(default_factory=ModelOptions)
-    robust: bool = False
-    bound_policy: str = "paper"
-    step_check: bool = False
-    effort_weight: float = 0.0
-    robust_aggregate: str = "mean"
-    robust_scenarios: tuple[str, ...] = ROBUST_SCENARIOS
-    controller: str = "fuzzy"  # "pid": X holds the 9 PID gains (the baseline tuned on the same cost)
-    step_tolerance: float | None = None  # with step_check: a cost moving more than this is penalised
-
-    def __post_init__(self) -> None:
-        get_scenario(self.scenario)
-        if self.bound_policy not in BOUND_POLICIES:
-            raise ValueError(f"bound_policy: must be one of {list(BOUND_POLICIES)}, got {self.bound_policy!r}")
-        if not isinstance(self.step_check, bool):
-            raise ValueError(f"step_check: must be true or false, got {self.step_check!r}")
-        check_cost_options(self.effort_weight, self.robust_aggregate, self.robust_scenarios, self.step_tolerance)
-        self.robust_scenarios = tuple(self.robust_scenarios)
-        names = self.robust_scenarios if self.robust else (self.scenario,)
+    def __init__(self, cost: CostSpec | None = None, *, options: ModelOptions | None = None,
+                 bound_policy: str = "paper", controller: str = "fuzzy",
+                 robust_scenarios: tuple[str, ...] = ROBUST_SCENARIOS, **cost_fields: Any) -> None:
+        unknown = sorted(set(cost_fields) - set(COST_FIELD_NAMES))
+        if unknown:
+            raise TypeError(f"HelicopterProblem() got an unexpected keyword argument {unknown[0]!r}")
+        if bound_policy not in BOUND_POLICIES:
+            raise ValueError(f"bound_policy: must be one of {list(BOUND_POLICIES)}, got {bound_policy!r}")
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller: must be one of {list(CONTROLLERS)}, got {controller!r}")
+        self.cost = replace(cost if cost is not None else CostSpec(), **cost_fields).check()
+        self.options = options if options is not None else ModelOptions()
+        self.bound_policy = bound_policy
+        self.controller = controller
+        check_robust_scenarios(robust_scenarios)
+        self.robust_scenarios = tuple(robust_scenarios)
+        names = self.robust_scenarios if self.cost.robust else (self.cost.scenario,)
         self._packed: list[PackedProblem] = [self._pack(name, self.options) for name in names]
         self._packed_half: list[PackedProblem] = []
-        if self.step_check:
+        if self.cost.step_check:
             refined = self.options.refined()
             self._packed_half = [self._pack(name, refined) for name in names]
 
+    @classmethod
+    def from_spec(cls, spec: Any) -> "HelicopterProblem":
+        """The objective of an OptimizationSpec (heli_core.spec): its cost, options and bounds."""
+        return cls(spec.cost, options=spec.options, bound_policy=spec.bound_policy)
+
+    def __getattr__(self, name: str) -> Any:  # the cost's fields as the problem's (problem.robust)
+        if name in COST_FIELD_NAMES and "cost" in self.__dict__:
+            return getattr(self.cost, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __repr__(self) -> str:
+        return (f"HelicopterProblem({self.cost!r}, options={self.options!r}, bound_policy={self.bound_policy!r}, "
+                f"controller={self.controller!r})")
+
     def _pack(self, scenario: str, options: ModelOptions) -> PackedProblem:
         packed = pack(scenario, options, self.controller)
-        packed.opt[K.OPT_EFFORT_WEIGHT] = self.effort_weight
+        packed.opt[K.OPT_EFFORT_WEIGHT] = self.cost.effort_weight
         return packed
 
     def describe(self) -> str:
-        return describe_cost(self.effort_weight, self.robust, self.robust_aggregate, self.scenario,
-                             self.robust_scenarios, self.step_check, self.step_tolerance)
+        if self.robust_scenarios != ROBUST_SCENARIOS and self.cost.robust:
+            return self.cost.describe().replace(", ".join(ROBUST_SCENARIOS), ", ".join(self.robust_scenarios))
+        return self.cost.describe()
 
     @property
     def dim(self) -> int:
@@ -114,7 +112,7 @@ class HelicopterProblem:
 
     def _aggregate_cost(self, X: np.ndarray, packs: list[PackedProblem]) -> np.ndarray:
         costs = batch_cost(X, packed=packs[0], controller=self.controller)
-        worst = self.robust_aggregate == "worst"
+        worst = self.cost.robust_aggregate == "worst"
         for packed in packs[1:]:
             other = batch_cost(X, packed=packed, controller=self.controller)
             costs = np.maximum(costs, other) if worst else costs + other
@@ -147,46 +145,30 @@ class HelicopterProblem:
             refined = self._aggregate_cost(X, self._packed_half)
             moved = np.abs(refined - costs)
             costs = np.maximum(costs, refined)
-            if self.step_tolerance is not None:  # a step-dependent controller is not one to publish
-                costs = costs + np.where(moved > self.step_tolerance, STEP_PENALTY, 0.0)
+            if self.cost.step_tolerance is not None:  # a step-dependent controller is not one to publish
+                costs = costs + np.where(moved > self.cost.step_tolerance, STEP_PENALTY, 0.0)
         return costs
 
     def to_dict(self) -> dict[str, Any]:
-        return {"scenario": self.scenario, "options": self.options.to_dict(), "robust": self.robust,
-                "bound_policy": self.bound_policy, "step_check": self.step_check,
-                "effort_weight": self.effort_weight, "robust_aggregate": self.robust_aggregate,
-                "robust_scenarios": list(self.robust_scenarios), "step_tolerance": self.step_tolerance}
+        """The run files' "problem": the cost's fields flat beside options and bound_policy."""
+        return {**self.cost.to_dict(), "options": self.options.to_dict(), "bound_policy": self.bound_policy,
+                "robust_scenarios": list(self.robust_scenarios)}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "HelicopterProblem":
-        return cls(scenario=data.get("scenario", "nominal"),
-                   options=ModelOptions.from_dict(data.get("options")),
-                   robust=bool(data.get("robust", False)),
+        """From to_dict(), a stored job request (its ``cost`` nested, or flat as before
+        OptimizationSpec) or a run file's problem; cost fields it predates take their default."""
+        nested = data.get("cost")
+        cost = CostSpec.from_dict(nested if isinstance(nested, dict)
+                                  else {k: data[k] for k in COST_FIELD_NAMES if k in data})
+        return cls(cost, options=ModelOptions.from_dict(data.get("options")),
                    bound_policy=data.get("bound_policy", "paper"),
-                   step_check=bool(data.get("step_check", False)),
-                   effort_weight=data.get("effort_weight", 0.0),
-                   robust_aggregate=data.get("robust_aggregate", "mean"),
-                   robust_scenarios=tuple(data.get("robust_scenarios", ROBUST_SCENARIOS)),
-                   step_tolerance=data.get("step_tolerance"))
+                   robust_scenarios=tuple(data.get("robust_scenarios", ROBUST_SCENARIOS)))
 
 
-def check_cost_options(effort_weight: Any, robust_aggregate: Any,
-                       robust_scenarios: Any = ROBUST_SCENARIOS, step_tolerance: Any = None) -> None:
-    """Raise CostOptionError naming the field and its limit."""
-    if step_tolerance is not None and (isinstance(step_tolerance, bool) or not isinstance(step_tolerance, (int, float))
-                                       or not 0.0 < step_tolerance <= 1.0):
-        raise CostOptionError("step_tolerance", f"must be a number in (0, 1], got {step_tolerance!r}")
-    if (isinstance(effort_weight, bool) or not isinstance(effort_weight, (int, float))
-            or not math.isfinite(effort_weight) or not 0.0 <= effort_weight <= MAX_EFFORT_WEIGHT):
-        raise CostOptionError("effort_weight", f"must be a number between 0 and {MAX_EFFORT_WEIGHT:g}, "
-                                               f"got {effort_weight!r}")
-    if robust_aggregate not in ROBUST_AGGREGATES:
-        raise CostOptionError("robust_aggregate", f"must be one of {list(ROBUST_AGGREGATES)}, "
-                                                  f"got {robust_aggregate!r}")
+def check_robust_scenarios(robust_scenarios: Any) -> None:
+    """Raise CostOptionError unless a non-empty list of distinct known scenarios."""
     names = list(robust_scenarios) if isinstance(robust_scenarios, (list, tuple)) else None
     if not names or any(n not in SCENARIOS for n in names) or len(set(names)) != len(names):
         raise CostOptionError("robust_scenarios", f"must be a non-empty list of distinct scenarios from "
                                                   f"{list(SCENARIOS)}, got {robust_scenarios!r}")
-
-
-assert set(ROBUST_SCENARIOS) <= set(SCENARIOS)

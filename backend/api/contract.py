@@ -22,6 +22,7 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
+from heli_core.cost import COST_FIELDS
 from heli_core.decision import PARAM_NAMES, PRESETS, VALUE_LIMITS
 from heli_core.optimize import REGISTRY
 from heli_core.options import OPTION_SPECS
@@ -34,7 +35,8 @@ from ..schemas import MAX_SEED
 
 SOURCES = ("params", "preset", "job_id")
 OPTION_RULES = "the model options' own rules (after the profile): controller_rate_hz 0 or >= 10 Hz; rotor_thrust_min < rotor_thrust_max; at most 2,000,000 plant steps per simulation"
-COST_RULES = ["step_tolerance (a number) needs step_check: true"]
+COST_RULES = [f"cost.{f.name} other than {f.default!r} needs cost.{f.needs}: true" for f in COST_FIELDS
+              if f.needs and f.refused_without_need]  # CostSpec.check
 JOB_RULES = ["iterations x population x integration steps (t_final / dt, or t_final x controller_rate_hz x "
              "plant_substeps; x4 when robust, x3 with the step check) <= HELITUNE_MAX_JOB_STEPS", OPTION_RULES,
              "the solvers' cross-checks (missing hyperparameters at their defaults): ga elite_count < population; "
@@ -95,7 +97,6 @@ def job_create_schema(base: dict[str, Any], settings: Settings) -> dict[str, Any
     props = copy.deepcopy(base["properties"])
     props["iterations"]["maximum"] = settings.max_iterations
     props["population"]["maximum"] = settings.max_population
-    props["scenario"] |= {"enum": list(SCENARIOS)}
     props["options"] = options_schema()
     branches = []
     for name, info in REGISTRY.items():
@@ -119,7 +120,6 @@ def campaign_create_schema(base: dict[str, Any], settings: Settings) -> dict[str
     props = schema["properties"]
     props["iterations"]["maximum"] = settings.max_iterations
     props["population"]["maximum"] = settings.max_population
-    props["scenario"] |= {"enum": list(SCENARIOS)}
     props["options"] = options_schema()
     props["algorithms"]["items"] = {"type": "string", "enum": list(REGISTRY)}
     props["hyperparameters"] = {"type": "object", "additionalProperties": False,
@@ -130,13 +130,10 @@ def campaign_create_schema(base: dict[str, Any], settings: Settings) -> dict[str
     return schema
 
 
-def cost_request_schema(base: dict[str, Any]) -> dict[str, Any]:
-    """CostRequest (POST /api/cost) with the registry's scenario names (what it accepts, except COST_RULES)."""
-    schema = copy.deepcopy(base)
-    schema["properties"]["scenario"] |= {"enum": list(SCENARIOS)}
-    schema["additionalProperties"] = False
-    schema["x-cross-field-rules"] = COST_RULES
-    return schema
+def cost_schema(base: dict[str, Any]) -> dict[str, Any]:
+    """Cost (a job's and a campaign's `cost`, POST /api/cost's body) closed to unknown fields,
+    with the rules JSON Schema cannot state (COST_RULES)."""
+    return copy.deepcopy(base) | {"additionalProperties": False, "x-cross-field-rules": COST_RULES}
 
 
 def simulate_schema(base: dict[str, Any], settings: Settings, extra: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -188,8 +185,8 @@ def contract_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
     for name in ("CampaignCreate",):
         if name in schemas:
             schemas[name] = campaign_create_schema(schemas[name], settings)
-    if "CostRequest" in schemas:
-        schemas["CostRequest"] = cost_request_schema(schemas["CostRequest"])
+    if "Cost" in schemas:
+        schemas["Cost"] = cost_schema(schemas["Cost"])
     if "SimulateRequest" in schemas:
         schemas["SimulateRequest"] = simulate_schema(schemas["SimulateRequest"], settings)
     for name in ("ViewerSource", "ViewerLoadRequest"):

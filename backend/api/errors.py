@@ -9,6 +9,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from heli_core.cost import COST_FIELD_NAMES
 from heli_core.errors import FieldError
 
 from ..jobs import JobConflict, JobNotFound, QueueFull
@@ -41,6 +42,8 @@ def clean_errors(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
         if path and not msg.startswith(path + ":"):
             own = path.split(".")[-1] + ": "  # heli_core's messages start with the bare field name
             msg = f"{path}: {msg[len(own):] if msg.startswith(own) else msg}"
+        if error.get("type") == "extra_forbidden" and len(loc) == 2 and loc[1] in COST_FIELD_NAMES:
+            msg += f"; a cost field goes inside `cost`: {{\"cost\": {{\"{loc[1]}\": ...}}}} (GET /api/cost-fields)"
         out.append({"loc": loc, "msg": msg, "type": error.get("type", "value_error")})
     return out
 

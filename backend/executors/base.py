@@ -30,7 +30,7 @@ class JobSpec:
     """Everything a worker needs to run (or resume) one job; picklable."""
 
     job_id: int
-    request: dict[str, Any]  # a normalized JobCreate (backend.validation.normalize_job)
+    request: dict[str, Any]  # the stored spec (heli_core.spec.OptimizationSpec.to_dict; normalize_job)
     checkpoint: bytes | None = None
     checkpoint_seconds: float = 5.0
 

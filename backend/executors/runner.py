@@ -1,7 +1,7 @@
 """The work of one job, the same in every executor: build, (restore,) iterate, report, checkpoint.
 
-``run_job(spec, report, control)`` builds the objective (heli_core.problem.HelicopterProblem)
-and the solver (heli_core.optimize.create_solver), restores the checkpoint if the spec has
+``run_job(spec, report, control)`` builds the objective and the solver of the job's stored
+OptimizationSpec (heli_core.spec), restores the checkpoint if the spec has
 one, then runs one iteration at a time. Between iterations it asks ``control()`` whether to
 go on: "cancel" ends the job as cancelled with what it found so far, "suspend" saves a
 checkpoint and stops so the job can be resumed elsewhere. It never raises: every outcome is
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from heli_core.optimize import Solver, create_solver
-from heli_core.problem import HelicopterProblem
+from heli_core.optimize import Solver
+from heli_core.spec import OptimizationSpec
 
 from .base import JobSpec
 
@@ -50,16 +50,13 @@ class EvaluationLog:
 
 
 def build_solver(request: dict[str, Any], log: EvaluationLog | None = None) -> Solver:
-    """The job's solver on its objective (through `log` when given); the cost fields a stored
-    request may predate take their defaults."""
-    problem = HelicopterProblem.from_dict(request)
-    objective = problem
-    if log is not None:
-        log.objective = problem
-        objective = log
-    return create_solver(request["algorithm"], objective, problem.bounds_for(request["algorithm"]),
-                         seed=request["seed"], popsize=request["population"], maxiter=request["iterations"],
-                         hyperparameters=request["hyperparameters"])
+    """The solver of the job's stored spec (heli_core.spec.OptimizationSpec) on its objective,
+    through `log` when given; fields a stored spec predates take their defaults."""
+    spec = OptimizationSpec.from_dict(request)
+    if log is None:
+        return spec.solver()
+    log.objective = spec.problem()
+    return spec.solver(log)
 
 
 def _reason(exc: BaseException) -> str:

@@ -2,12 +2,13 @@
 // algorithm over WS /ws/campaigns/{id}, and read its statistics: box plots of the final costs,
 // Fig. 8 (mean best-so-far with the interquartile band), Friedman ranks, Wilcoxon / Mann-Whitney.
 import { api, ApiError, openSocket } from "./api.js";
-import { bus, catalog, profileByName } from "./store.js";
+import { bus, catalog, costChoiceLabels, profileByName } from "./store.js";
+import { CostForm } from "./cost-form.js";
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
 import { h, $, fmt, fmtSeconds, debounce, statusBadge, PALETTE, DASHES } from "./util.js";
 import { convergenceLayout, PLOT_CONFIG } from "./plots.js";
 
-const NUMBER_FIELDS = ["runs", "iterations", "population", "seed", "effort_weight"];
+const NUMBER_FIELDS = ["runs", "iterations", "population", "seed"];
 
 function colorOf(k) { return PALETTE[k % PALETTE.length]; }
 
@@ -41,7 +42,9 @@ export class CampaignTab {
     algos.replaceChildren(...catalog.algorithms.map((a, i) => h("label", { class: "check" },
       h("input", { type: "checkbox", name: "algorithm", value: a.name, id: `cf-alg-${a.name}`, checked: i < 2 }),
       ` ${a.label}`)));
-    $("#cf-scenario").replaceChildren(...catalog.scenarios.map((s) => h("option", { value: s.name }, s.label)));
+    this.cost = new CostForm($("#campaign-cost-fields"), catalog.costFields, {
+      prefix: "cf", choiceLabels: costChoiceLabels(), onChange: () => this.estimateSoon(),
+    });
     fillProfileSelect($("#cf-profile"), catalog.profiles);
     this.options = new OptionsForm($("#campaign-options"), catalog.options, {
       prefix: "campaign", summary: $("#campaign-options-summary"), onChange: () => this.estimateSoon(),
@@ -102,9 +105,8 @@ export class CampaignTab {
   body() {
     const f = this.form.elements;
     const body = {
-      algorithms: this.algorithms(), scenario: f.scenario.value, profile: f.profile.value,
-      bound_policy: f.bound_policy.value, robust: f.robust.checked, robust_aggregate: f.robust_aggregate.value,
-      step_check: f.step_check.checked, options: this.options.values(), label: f.label.value.trim() || null,
+      algorithms: this.algorithms(), profile: f.profile.value, cost: this.cost.values(),
+      bound_policy: f.bound_policy.value, options: this.options.values(), label: f.label.value.trim() || null,
       hyperparameters: {},
     };
     for (const name of NUMBER_FIELDS) {
@@ -124,6 +126,7 @@ export class CampaignTab {
   clearErrors() {
     for (const el of this.form.querySelectorAll(".field-error")) el.textContent = "";
     for (const el of this.form.querySelectorAll("[aria-invalid]")) el.removeAttribute("aria-invalid");
+    this.cost?.clearErrors();
     $("#campaign-form-errors").hidden = true;
   }
 
@@ -134,6 +137,7 @@ export class CampaignTab {
       if (el) el.textContent = msg;
       this.form.elements[field[0]]?.setAttribute?.("aria-invalid", "true");
       if (field[0] === "options" && field[1]) this.options.showError(field[1], msg);
+      if (field[0] === "cost" && field[1]) this.cost.showError(field[1], msg);
       messages.push(msg);
     }
     if (!messages.length) messages.push(err.message || String(err));

@@ -2,7 +2,9 @@
 import { api, ApiError, jobFieldLimits } from "./api.js";
 import {
   bus, catalog, jobs, sortedJobs, jobTitle, watchHistory, historyOf, cancelJob, algorithmLabel, profileByName,
+  costChoiceLabels,
 } from "./store.js";
+import { CostForm } from "./cost-form.js";
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
 import {
   h, $, $$, fmt, fmtSeconds, secondsBetween, statusBadge, readNumberField, withoutField,
@@ -24,7 +26,7 @@ const SORT_KEYS = {
 };
 const NUMBER_FIELDS = [
   { name: "iterations", integer: true }, { name: "population", integer: true },
-  { name: "seed", integer: true }, { name: "effort_weight" }, { name: "step_tolerance" },
+  { name: "seed", integer: true },
 ];
 
 /** What a job's status line says now (it follows the job until it ends). */
@@ -37,8 +39,7 @@ export function jobStatusLine(job, verb = "submitted") {
   return `${base}: ${job.status}.`;
 }
 
-const FORM_FIELDS = ["algorithm", "iterations", "population", "seed", "scenario", "bound_policy", "label", "robust",
-  "profile", "effort_weight", "robust_aggregate", "step_check", "step_tolerance"];
+const FORM_FIELDS = ["algorithm", "iterations", "population", "seed", "bound_policy", "label", "profile"];
 
 export class OptimizeTab {
   constructor() {
@@ -64,19 +65,16 @@ export class OptimizeTab {
       h("option", { value: a.name }, `${a.label} (${a.year})`)));
     this.algoSelect.disabled = false;
     this.algoSelect.addEventListener("change", () => this.renderAlgorithm());
-    // Scenarios
-    $("#f-scenario").replaceChildren(...catalog.scenarios.map((s) =>
-      h("option", { value: s.name, title: s.description }, s.label)));
+    // The cost: a field per GET /api/cost-fields
+    this.cost = new CostForm($("#job-cost-fields"), catalog.costFields, {
+      prefix: "f", errorId: (name) => `err-${name}`, choiceLabels: costChoiceLabels(), onChange: () => this.renderCost(),
+    });
     this.options = new OptionsForm($("#job-options"), catalog.options, {
       prefix: "job", summary: $("#job-options-summary"),
     });
     fillProfileSelect($("#f-profile"), catalog.profiles);
     $("#f-profile").addEventListener("change", () => this.profileChanged());
     this.profileChanged();
-    for (const id of ["#f-robust", "#f-effort-weight", "#f-robust-aggregate", "#f-step-check", "#f-step-tolerance",
-      "#f-scenario"]) {
-      $(id).addEventListener("input", () => this.renderCost());
-    }
     this.renderCost();
     this.renderAlgorithm();
     $("#start-job").disabled = false;
@@ -148,40 +146,22 @@ export class OptimizeTab {
   /** Say what the job will minimize: the service's own sentence (POST /api/cost), the `cost`
    * the job will carry, so the form and the job page never word it differently. */
   renderCost() {
-    const f = this.form.elements;
-    const robust = f.robust.checked;
-    f.robust_aggregate.disabled = !robust;
     const summary = $("#f-cost-summary");
-    const body = { scenario: f.scenario.value, robust, robust_aggregate: f.robust_aggregate.value,
-                   step_check: f.step_check.checked };
-    for (const name of ["effort_weight", "step_tolerance"]) {
-      const input = f[name];
-      if (input.value.trim() === "") continue;
-      const { value, error } = readNumberField(input, { name, ...this.costLimits(name) });
-      if (error) {  // the service would answer 422: say so here, without asking
-        this.costRequest?.abort();
-        summary.textContent = `Cost: fix the ${name.replace("_", " ")} (${error}).`;
-        return;
-      }
-      body[name] = value;
+    const [problem] = this.cost.check();
+    if (problem) {  // the service would answer 422: say so here, without asking
+      this.costRequest?.abort();
+      summary.textContent = `Cost: fix the ${problem.field[1].replaceAll("_", " ")} (${problem.msg}).`;
+      return;
     }
     this.costRequest?.abort();
     const controller = new AbortController();
     this.costRequest = controller;
-    api.post("api/cost", body, { signal: controller.signal }).then((answer) => {
+    api.post("api/cost", this.cost.values(), { signal: controller.signal }).then((answer) => {
       if (this.costRequest === controller) summary.textContent = `Cost: ${answer.description}.`;
     }).catch((err) => {
       if (err.name === "AbortError" || this.costRequest !== controller) return;
       summary.textContent = `Cost: not known (${err.message}).`;
     });
-  }
-
-  /** A cost field's range, as the service declares it (or the input's own min and max). */
-  costLimits(name) {
-    const limit = this.limits[name] || {};
-    const input = this.form.elements[name];
-    return { min: limit.minimum ?? (input.min !== "" ? input.min : undefined),
-             max: limit.maximum ?? (input.max !== "" ? input.max : undefined) };
   }
 
   /** The form's number fields and hyperparameters checked against the limits the service
@@ -201,6 +181,7 @@ export class OptimizeTab {
       const { error } = readNumberField(input, { name, integer: hp.kind === "int", min: hp.low, max: hp.high });
       if (error) problems.push({ field: ["hyperparameters", name], msg: `hyperparameters.${error}` });
     }
+    problems.push(...this.cost.check());
     for (const spec of this.options.specs.filter((sp) => sp.kind === "float" || sp.kind === "int")) {
       const { error } = readNumberField(this.options.inputs.get(spec.name), { name: spec.name, min: spec.low, max: spec.high });
       if (error) problems.push({ field: ["options", spec.name], msg: `options.${error}` });
@@ -222,20 +203,13 @@ export class OptimizeTab {
     const body = {
       algorithm: f.algorithm.value,
       hyperparameters,
-      scenario: f.scenario.value,
       bound_policy: f.bound_policy.value,
-      robust: f.robust.checked,
       profile: f.profile.value,
-      robust_aggregate: f.robust_aggregate.value,
-      step_check: f.step_check.checked,
+      cost: this.cost.values(),
       options: this.options.values(),
       seed: this.readNumber(f.seed, { integer: true }) ?? null,
       label: f.label.value.trim() || null,
     };
-    const effort = this.readNumber(f.effort_weight);
-    if (effort !== undefined) body.effort_weight = effort;
-    const tolerance = this.readNumber(f.step_tolerance);
-    if (tolerance !== undefined) body.step_tolerance = tolerance;
     const iterations = this.readNumber(f.iterations, { integer: true });
     const population = this.readNumber(f.population, { integer: true });
     if (iterations !== undefined) body.iterations = iterations;
@@ -292,6 +266,8 @@ export class OptimizeTab {
       } else if (top && this.hyperInputs.has(top)) {
         const { input, err: el } = this.hyperInputs.get(top);
         el.textContent = withoutField(msg, top); input.setAttribute("aria-invalid", "true"); target = input;
+      } else if (top === "cost" && sub && this.cost.showError(sub, own)) {
+        target = this.cost.inputs.get(sub);
       } else if (top === "options" && sub && this.options.showError(sub, own)) {
         $("#job-options-details").open = true;
         target = this.options.inputs.get(sub);
@@ -333,6 +309,7 @@ export class OptimizeTab {
     for (const el of this.form.querySelectorAll(".field-error")) el.textContent = "";
     for (const el of this.form.querySelectorAll("[aria-invalid]")) el.removeAttribute("aria-invalid");
     this.options?.clearErrors();
+    this.cost?.clearErrors();
     const box = $("#job-form-errors");
     box.hidden = true;
     box.replaceChildren();

@@ -21,15 +21,24 @@ export const bus = new Emitter();
 
 export const catalog = {
   algorithms: [], presets: { fuzzy: [], pid: [], parameters: [] }, scenarios: [], options: [], profiles: [],
+  costFields: [],
 };
 
 export async function loadCatalog() {
-  const [algorithms, presets, scenarios, options, profiles] = await Promise.all([
+  const [algorithms, presets, scenarios, options, profiles, costFields] = await Promise.all([
     api.get("api/algorithms"), api.get("api/presets"), api.get("api/scenarios"), api.get("api/options"),
-    api.get("api/profiles"),
+    api.get("api/profiles"), api.get("api/cost-fields"),
   ]);
-  Object.assign(catalog, { algorithms, presets, scenarios, options, profiles });
+  Object.assign(catalog, { algorithms, presets, scenarios, options, profiles, costFields });
   return catalog;
+}
+
+/** The labels of the cost form's choices: the scenarios' own, the aggregates in words. */
+export function costChoiceLabels() {
+  return {
+    scenario: Object.fromEntries(catalog.scenarios.map((s) => [s.name, s.label])),
+    robust_aggregate: { mean: "the mean", worst: "the worst" },
+  };
 }
 
 export function profileByName(name) {

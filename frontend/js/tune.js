@@ -352,7 +352,7 @@ export class TuneTab {
     $("#t-job").value = String(id);
     const known = (name) => catalog.scenarios.some((s) => s.name === name);
     if (scenario && known(scenario)) $("#t-scenario").value = scenario;
-    else if (job.request?.scenario) $("#t-scenario").value = job.request.scenario;
+    else if (job.request?.cost?.scenario) $("#t-scenario").value = job.request.cost.scenario;
     this.setProfile(job.request?.profile || catalog.profiles[0]?.name);
     if (job.request?.options) this.options.set(job.request.options);
     this.contextChanged();

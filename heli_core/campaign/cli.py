@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..cli.inputs import CliInputError, parse_option_pairs
+from ..cost import COST_FIELDS, CostField, CostSpec
 from .config import QUICK, CampaignConfig, parse_algorithms
 from .estimate import CONFIRM_ABOVE_SECONDS, PROBE_SECONDS, estimate_campaign
 from .runner import load_config, read_checkpoint, stray_runs
@@ -50,11 +51,25 @@ def config_from_args(args: argparse.Namespace) -> CampaignConfig:
     sizes = {k: getattr(args, k) if getattr(args, k) is not None else (QUICK if args.quick else DEFAULTS)[k]
              for k in DEFAULTS}
     return CampaignConfig(**sizes, seed=args.seed, algorithms=parse_algorithms(args.algorithms),
-                          bound_policy=args.bound_policy, robust=args.robust, scenario=args.scenario,
+                          bound_policy=args.bound_policy, cost=CostSpec(**{f.name: getattr(args, f.name)
+                                                                          for f in COST_FIELDS}),
                           options=parse_option_pairs(args.option),
                           hyperparameters=parse_hyperparameters(args.hyperparameter), quick=args.quick,
-                          step_check=args.step_check, profile=args.profile, effort_weight=args.effort_weight,
-                          robust_aggregate=args.robust_aggregate, step_tolerance=args.step_tolerance)
+                          profile=args.profile)
+
+
+def add_cost_arguments(parser: argparse.ArgumentParser, cost_fields: tuple[CostField, ...] = COST_FIELDS) -> None:
+    """A flag per cost field (heli_core.cost.COST_FIELDS): --robust, --effort-weight WEIGHT, ..."""
+    for info in cost_fields:
+        help_text = f"{info.description} (default {info.default})"
+        if info.kind == "bool":
+            parser.add_argument(info.flag, action="store_true", dest=info.name, help=info.description)
+        elif info.kind == "choice":  # checked by CostSpec.check, whose message names the field
+            parser.add_argument(info.flag, default=info.default, dest=info.name, metavar="|".join(info.choices),
+                                help=help_text)
+        else:
+            parser.add_argument(info.flag, type=float, default=info.default, dest=info.name,
+                                metavar=info.name.split("_")[-1].upper(), help=help_text)
 
 
 def default_out(config: CampaignConfig) -> Path:
@@ -163,18 +178,9 @@ def add_campaign_command(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="campaign seed; each (algorithm, run) derives its own")
     p.add_argument("--bound-policy", default="paper", help="paper (Table 4 for MPSO/ACO/ICA, [0, 200] for the "
                                                             "others), table4 or wide (the same for all)")
-    p.add_argument("--robust", action="store_true", help="cost over the four scenarios (see --robust-aggregate)")
-    p.add_argument("--robust-aggregate", default="mean", choices=("mean", "worst"),
-                   help="with --robust: the mean or the worst of the four scenarios' costs (default mean)")
-    p.add_argument("--effort-weight", type=float, default=0.0, metavar="LAMBDA",
-                   help="cost = RMSE + LAMBDA * IACS / T per scenario (default 0: RMSE alone)")
+    add_cost_arguments(p)
     p.add_argument("--profile", default="paper", help="model profile: paper (as printed) or rig (Quanser rig); "
                                                       "--option values override it")
-    p.add_argument("--step-check", action="store_true",
-                   help="cost = the worse of the RMSEs at dt and dt/2: no profit from integration error (3x the cost)")
-    p.add_argument("--step-tolerance", type=float, metavar="TOL",
-                   help="with --step-check: add 1 to the cost of a candidate whose cost moves by more than TOL")
-    p.add_argument("--scenario", default="nominal", help="the scenario of the cost (without --robust)")
     p.add_argument("--option", action="append", metavar="NAME=VALUE", help="model option, e.g. t_final=2")
     p.add_argument("--hyperparameter", action="append", metavar="ALG.NAME=VALUE",
                    help="algorithm hyperparameter, e.g. mpso.elimination_period=40")

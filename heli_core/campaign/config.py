@@ -13,19 +13,19 @@ from typing import Any
 
 import numpy as np
 
+from ..cost import COST_FIELD_NAMES, CostSpec
 from ..optimize import REGISTRY, HyperparameterError, check_solver_settings, get_algorithm
-from ..optimize.base import validate_hyperparameters
+from ..optimize.base import CountError, validate_hyperparameters
 from ..options import DEFAULT_PROFILE, ModelOptions, options_for_profile
 from ..errors import FieldError
 from ..kernel import DIVERGED_COST
-from ..problem import BOUND_POLICIES, ROBUST_SCENARIOS, HelicopterProblem, check_cost_options, describe_cost
-from ..scenarios import get_scenario
+from ..problem import BOUND_POLICIES, ROBUST_SCENARIOS, HelicopterProblem
+from ..spec import OptimizationSpec
 
-FORMAT = 1
+FORMAT = 2  # 2: the cost nested (a CostSpec); 1: its fields flat (read by from_dict)
 QUICK = {"runs": 3, "iterations": 20, "population": 10}  # every algorithm, the model unchanged
-# what must match for a rerun to resume a campaign folder (runs and algorithms may change)
-RESUME_FIELDS = ("iterations", "population", "seed", "bound_policy", "robust", "scenario", "options",
-                 "step_check", "profile", "effort_weight", "robust_aggregate", "step_tolerance")
+# what must match for a rerun to resume a campaign folder (runs and algorithms may change); and every cost field
+RESUME_FIELDS = ("iterations", "population", "seed", "bound_policy", "options", "profile")
 
 
 class CampaignConfigError(FieldError):
@@ -56,7 +56,8 @@ def parse_algorithms(spec: str | list[str] | tuple[str, ...]) -> tuple[str, ...]
 
 @dataclass(frozen=True)
 class CampaignConfig:
-    """N runs of each algorithm, each `iterations` x `population`, on one HelicopterProblem."""
+    """N runs of each algorithm, each `iterations` x `population`, on one cost: a spec template
+    (``spec(algorithm, run)`` is run r's OptimizationSpec) times algorithms and runs."""
 
     runs: int = 25
     iterations: int = 500
@@ -64,16 +65,11 @@ class CampaignConfig:
     seed: int = 0
     algorithms: tuple[str, ...] = tuple(REGISTRY)
     bound_policy: str = "paper"
-    robust: bool = False
-    scenario: str = "nominal"
+    cost: CostSpec = field(default_factory=CostSpec)
     options: dict[str, Any] = field(default_factory=dict)
     hyperparameters: dict[str, dict[str, Any]] = field(default_factory=dict)
     quick: bool = False
-    step_check: bool = False  # cost = the worse of the RMSEs at dt and dt/2 (HelicopterProblem)
     profile: str = DEFAULT_PROFILE  # model profile under `options` (which hold every option, resolved)
-    effort_weight: float = 0.0  # J = RMSE + effort_weight IACS / T
-    robust_aggregate: str = "mean"  # with robust: mean or worst over the four scenarios
-    step_tolerance: float | None = None  # with step_check: penalise a cost that moves more than this
 
     def __post_init__(self) -> None:
         _positive_int("runs", self.runs)
@@ -83,15 +79,10 @@ class CampaignConfig:
         object.__setattr__(self, "algorithms", parse_algorithms(self.algorithms))
         if self.bound_policy not in BOUND_POLICIES:
             raise CampaignConfigError("bound_policy", f"must be one of {list(BOUND_POLICIES)}, got {self.bound_policy!r}")
-        if not isinstance(self.robust, bool):
-            raise CampaignConfigError("robust", f"must be true or false, got {self.robust!r}")
-        if not isinstance(self.step_check, bool):
-            raise CampaignConfigError("step_check", f"must be true or false, got {self.step_check!r}")
-        get_scenario(self.scenario)
+        if not isinstance(self.cost, CostSpec):
+            raise CampaignConfigError("cost", f"must be a CostSpec, got {type(self.cost).__name__}")
+        object.__setattr__(self, "cost", self.cost.check())
         object.__setattr__(self, "options", options_for_profile(self.profile, self.options).to_dict())
-        check_cost_options(self.effort_weight, self.robust_aggregate, step_tolerance=self.step_tolerance)
-        if self.step_tolerance is not None and not self.step_check:
-            raise CampaignConfigError("step_tolerance", "needs step_check (--step-check)")
         for name in self.algorithms:
             info = REGISTRY[name]
             if self.population < info.min_popsize:
@@ -99,45 +90,56 @@ class CampaignConfig:
         unknown = sorted(set(self.hyperparameters) - set(REGISTRY))
         if unknown:
             raise CampaignConfigError("hyperparameters", f"unknown algorithm {unknown[0]!r}; valid: {', '.join(REGISTRY)}")
-        checked = {alg: validate_hyperparameters(REGISTRY[alg], values)
-                   for alg, values in self.hyperparameters.items()}
+        checked = {}
+        for alg, values in self.hyperparameters.items():
+            try:
+                checked[alg] = validate_hyperparameters(REGISTRY[alg], values)
+            except HyperparameterError as exc:
+                raise exc.at("hyperparameters", alg, exc.name) from None
         object.__setattr__(self, "hyperparameters",
                            {alg: {k: checked[alg][k] for k in values} for alg, values in self.hyperparameters.items()})
         for name in self.algorithms:  # the solvers' own checks (e.g. ICA: n_imperialists <= popsize / 2)
             try:
                 check_solver_settings(name, popsize=self.population, maxiter=self.iterations,
                                       hyperparameters=self.hyperparameters.get(name))
-            except HyperparameterError as exc:
-                given = exc.name in self.hyperparameters.get(name, {})
-                raise CampaignConfigError("hyperparameters" if given else "population", f"{name}: {exc}") from None
+            except (HyperparameterError, CountError) as exc:
+                given = isinstance(exc, HyperparameterError) and exc.name in self.hyperparameters.get(name, {})
+                where = ("hyperparameters", name, exc.field) if given else ("population",)
+                raise CampaignConfigError(where[0], f"{name}: {exc}", loc=where) from None
 
     @property
     def model_options(self) -> ModelOptions:
         return ModelOptions.from_dict(self.options)
 
+    def spec(self, algorithm: str, run: int | None = None) -> OptimizationSpec:
+        """Run `run` of `algorithm` as an OptimizationSpec (hyperparameters filled in, checked);
+        ``run=None``: the algorithm's template, seed 0."""
+        seed = 0 if run is None else self.run_seed(algorithm, run)
+        return OptimizationSpec(algorithm=algorithm, iterations=self.iterations, population=self.population,
+                                seed=seed, hyperparameters=self.hyperparameters.get(algorithm, {}), cost=self.cost,
+                                options=self.model_options, profile=self.profile,
+                                bound_policy=self.bound_policy).check()
+
     def problem(self, step_check: bool | None = None, **changes: Any) -> HelicopterProblem:
         """The objective of every run (model options overridden by `changes`, e.g. dt; the
         report's step check asks for the plain cost with ``step_check=False``)."""
         options = replace(self.model_options, **changes) if changes else self.model_options
-        return HelicopterProblem(scenario=self.scenario, options=options, robust=self.robust,
-                                 bound_policy=self.bound_policy,
-                                 step_check=self.step_check if step_check is None else step_check,
-                                 effort_weight=self.effort_weight, robust_aggregate=self.robust_aggregate,
-                                 step_tolerance=self.step_tolerance)
+        cost = self.cost if step_check is None else replace(self.cost, step_check=step_check,
+                                                            step_tolerance=self.cost.step_tolerance if step_check else None)
+        return HelicopterProblem(cost, options=options, bound_policy=self.bound_policy)
 
     @property
     def diverged_cost(self) -> float:
         """The lowest final cost that means "diverged": the kernel's penalty (DIVERGED_COST and
         up), divided by the number of scenarios when the robust cost is their mean (one diverged
         scenario is enough). No bounded run's RMSE comes near it."""
-        if self.robust and self.robust_aggregate == "mean":
+        if self.cost.robust and self.cost.robust_aggregate == "mean":
             return DIVERGED_COST / len(ROBUST_SCENARIOS)
         return DIVERGED_COST
 
     @property
     def cost_description(self) -> str:
-        return describe_cost(self.effort_weight, self.robust, self.robust_aggregate, self.scenario,
-                             step_check=self.step_check, step_tolerance=self.step_tolerance)
+        return self.cost.describe()
 
     def run_seed(self, algorithm: str, run: int) -> int:
         sequence = np.random.SeedSequence(self.seed, spawn_key=(zlib.crc32(algorithm.encode()), run))
@@ -150,15 +152,22 @@ class CampaignConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["algorithms"] = list(self.algorithms)
+        d["cost"] = self.cost.to_dict()
         return {"format": FORMAT, **d}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "CampaignConfig":
+        """From to_dict(); a format-1 campaign.json (its cost fields flat) too."""
+        data = upgrade_config(data)
         data = {k: v for k, v in data.items() if k != "format"}
         unknown = sorted(set(data) - {f for f in cls.__dataclass_fields__})
         if unknown:
             raise CampaignConfigError(unknown[0], "unknown campaign setting")
-        return cls(**data)
+        try:
+            cost = CostSpec.from_dict(data.pop("cost", None))
+        except TypeError as exc:
+            raise CampaignConfigError("cost", str(exc)) from None
+        return cls(cost=cost, **data)
 
     def plan_differences(self, previous: "CampaignConfig") -> list[str]:
         """The plan fields (runs, algorithms) in which these settings differ from `previous`."""
@@ -175,13 +184,26 @@ class CampaignConfig:
 
     def check_resumable(self, previous: "CampaignConfig") -> None:
         """Raise if a folder holding `previous` cannot be resumed with these settings."""
-        for name in RESUME_FIELDS:
-            if getattr(self, name) != getattr(previous, name):
+        pairs = [(name, getattr(self, name), getattr(previous, name)) for name in RESUME_FIELDS]
+        pairs += [(name, getattr(self.cost, name), getattr(previous.cost, name)) for name in COST_FIELD_NAMES]
+        for name, mine, theirs in pairs:
+            if mine != theirs:
                 raise CampaignConfigError(
-                    name, f"the folder holds a campaign with {name}={getattr(previous, name)!r}, not "
-                          f"{getattr(self, name)!r}; use the same settings to resume, or another --out")
+                    name, f"the folder holds a campaign with {name}={theirs!r}, not "
+                          f"{mine!r}; use the same settings to resume, or another --out")
         for alg in set(self.algorithms) & set(previous.algorithms):
             if self.hyperparameters.get(alg, {}) != previous.hyperparameters.get(alg, {}):
                 raise CampaignConfigError(
                     "hyperparameters", f"{alg}'s differ from the campaign in the folder "
                                        f"({previous.hyperparameters.get(alg, {})!r})")
+
+
+def upgrade_config(data: dict[str, Any]) -> dict[str, Any]:
+    """A stored campaign configuration at FORMAT: format 1's flat cost fields nested under "cost"."""
+    version = data.get("format", 1)
+    if not isinstance(version, int) or not 1 <= version <= FORMAT:
+        raise CampaignConfigError("format", f"this HeliTune reads campaign formats 1 to {FORMAT}, got {version!r}")
+    if version == 1:
+        data = {k: v for k, v in data.items() if k not in COST_FIELD_NAMES} | {
+            "cost": {k: data[k] for k in COST_FIELD_NAMES if k in data}}
+    return data | {"format": FORMAT}

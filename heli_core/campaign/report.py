@@ -408,7 +408,7 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str, o
                    f"{TEST_NAMES[options.claim_test]} (report options `alpha`, `claim_test`; docs/MODEL.md)."))
     B.append(("p", f"Configuration: population {config.population}, {config.iterations} iterations, "
                    f"campaign seed {config.seed}, bound policy `{config.bound_policy}`, scenario "
-                   f"`{config.scenario}`{' (robust)' if config.robust else ''}. "
+                   f"`{config.cost.scenario}`{' (robust)' if config.cost.robust else ''}. "
                    f"Runs found: " + ", ".join(f"{label(a)} {n}" for a, n in tables["runs_found"].items())
                    + f". {outcome_note}"))
     B.append(("p", "The paper's numbers (MATLAB, 25 runs x 500 iterations, population 30) are shown in the "

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cost import COST_FIELDS
 from ..decision import ParameterError, dict_from_vector
 from .config import CampaignConfig
 from .runner import RUN_FORMAT, run_name, write_json_atomic
@@ -101,12 +102,13 @@ def cli_arguments(config: CampaignConfig) -> list[str]:
     base = options_for_profile(config.profile, {}).to_dict()
     args = ["--algorithms", ",".join(config.algorithms), "--runs", str(config.runs),
             "--iterations", str(config.iterations), "--population", str(config.population),
-            "--seed", str(config.seed), "--bound-policy", config.bound_policy, "--profile", config.profile,
-            "--scenario", config.scenario, "--robust-aggregate", config.robust_aggregate,
-            "--effort-weight", repr(config.effort_weight)]
-    args += ["--robust"] * config.robust + ["--step-check"] * config.step_check
-    if config.step_tolerance is not None:
-        args += ["--step-tolerance", repr(config.step_tolerance)]
+            "--seed", str(config.seed), "--bound-policy", config.bound_policy, "--profile", config.profile]
+    for info in COST_FIELDS:  # the CLI's flag of each cost field (heli_core.campaign.cli.add_cost_arguments)
+        value = getattr(config.cost, info.name)
+        if info.kind == "bool":
+            args += [info.flag] * value
+        elif value is not None:
+            args += [info.flag, value if isinstance(value, str) else repr(value)]
     args += [a for name, value in config.options.items() if base.get(name) != value
              for a in ("--option", f"{name}={value}")]
     args += [a for alg, values in config.hyperparameters.items() for name, value in values.items()

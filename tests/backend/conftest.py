@@ -25,6 +25,7 @@ import uvicorn
 from websockets.sync.client import connect
 
 from backend.core.config import Settings
+from heli_core.cost import COST_FIELD_NAMES
 from backend.core.server import uvicorn_options
 from backend.main import create_app
 
@@ -32,8 +33,15 @@ SHORT_OPTIONS = {"t_final": 2.0, "dt": 0.002}
 READY_TIMEOUT = 120.0  # a fresh checkout compiles the numba kernels on the first start
 
 
+def nest_cost(body: dict) -> dict:
+    """A request with its cost fields (heli_core.cost) moved into its `cost` object, as the API takes them."""
+    cost = {k: body.pop(k) for k in list(body) if k in COST_FIELD_NAMES}
+    return body | ({"cost": body.get("cost", {}) | cost} if cost else {})
+
+
 def tiny_job(**overrides: Any) -> dict[str, Any]:
-    return {"algorithm": "pso", "iterations": 10, "population": 8, "seed": 1, "options": SHORT_OPTIONS} | overrides
+    return nest_cost({"algorithm": "pso", "iterations": 10, "population": 8, "seed": 1, "options": SHORT_OPTIONS}
+                     | overrides)
 
 
 def long_job(**overrides: Any) -> dict[str, Any]:

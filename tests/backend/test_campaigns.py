@@ -18,15 +18,15 @@ from heli_core.campaign import CampaignConfig
 from heli_core.campaign.service_support import cli_arguments
 from heli_core.decision import PARAM_NAMES
 
-from .conftest import SHORT_OPTIONS, LiveServer, ServiceProcess, make_settings, recv_json, wait_until
+from .conftest import SHORT_OPTIONS, LiveServer, ServiceProcess, make_settings, nest_cost, recv_json, wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 TIMING = ("elapsed_mean_s",)  # the only figures of a table that depend on the machine, not the seeds
 
 
 def tiny_campaign(**overrides) -> dict:
-    return {"algorithms": ["mpso", "pso"], "runs": 2, "iterations": 6, "population": 6, "seed": 5,
-            "options": SHORT_OPTIONS} | overrides
+    return nest_cost({"algorithms": ["mpso", "pso"], "runs": 2, "iterations": 6, "population": 6, "seed": 5,
+                      "options": SHORT_OPTIONS} | overrides)
 
 
 def create(client, body: dict) -> dict:
@@ -258,10 +258,10 @@ def test_a_killed_service_resumes_its_campaign_to_the_tables_of_an_uninterrupted
 def test_a_campaign_takes_the_step_tolerance_and_each_of_its_jobs_carries_it(client):
     created = create(client, tiny_campaign(algorithms=["pso"], runs=1, iterations=2, step_check=True,
                                            step_tolerance=0.05))
-    assert created["config"]["step_tolerance"] == 0.05 and "differ by more than 0.05" in created["cost"]
+    assert created["config"]["cost"]["step_tolerance"] == 0.05 and "differ by more than 0.05" in created["cost"]
     final = wait_campaign(client, created["id"], lambda c: c["status"] == "completed", what="the campaign")
     (run,) = final["runs"]
     job = client.job(run["job_id"])
-    assert job["request"]["step_tolerance"] == 0.05 and job["cost"] == created["cost"]
+    assert job["request"]["cost"]["step_tolerance"] == 0.05 and job["cost"] == created["cost"]
     refused = client.http.post("/api/campaigns", json=tiny_campaign(step_tolerance=0.05))  # without step_check
-    assert refused.status_code == 422 and refused.json()["detail"][0]["loc"] == ["body", "step_tolerance"]
+    assert refused.status_code == 422 and refused.json()["detail"][0]["loc"] == ["body", "cost", "step_tolerance"]

@@ -11,7 +11,6 @@ import pytest
 
 from heli_core.decision import PARAM_NAMES
 from heli_core.problem import HelicopterProblem
-from heli_core.options import ModelOptions
 
 from .conftest import LiveServer, make_settings, tiny_job
 
@@ -33,7 +32,7 @@ def test_every_candidate_is_kept_with_its_cost(client):
     assert sorted(set(data["iteration"])) == [1, 2, 3, 4]
     # the kept costs are the objective's on the kept parameters (float32 parameters: close, not equal)
     request = job["request"]
-    problem = HelicopterProblem(scenario=request["scenario"], options=ModelOptions.from_dict(request["options"]))
+    problem = HelicopterProblem.from_dict(request)
     X = np.array(data["params"][:8])
     assert problem(X) == pytest.approx(np.array(data["cost"][:8]), rel=1e-3)
     assert min(data["cost"]) == pytest.approx(job["best_cost"], rel=1e-6)

@@ -173,7 +173,7 @@ def test_a_full_queue_answers_429_and_stores_nothing(tmp_path):
 def test_a_database_of_an_unknown_schema_version_is_refused_and_left_as_it_was(tmp_path):
     settings = make_settings(tmp_path, workers=1)
     db = Database(settings.database)
-    job_id = db.create_job({"iterations": 5, "label": "kept"}, time.time())["id"]
+    job_id = db.create_job({"iterations": 5}, time.time(), label="kept")["id"]
     db.close()
     newer = SCHEMA_VERSION + 1
     with sqlite3.connect(settings.database) as conn:

@@ -102,8 +102,8 @@ def test_a_rig_job_with_effort_and_the_worst_case_completes_and_reports_its_cost
     job = client.wait_finished(client.submit(body)["id"], timeout=120)
     assert job["status"] == "completed", job
     request = job["request"]
-    assert (request["profile"], request["effort_weight"], request["robust_aggregate"], request["step_check"]) == \
-        ("rig", 0.5, "worst", False)
+    assert (request["profile"], request["cost"]["effort_weight"], request["cost"]["robust_aggregate"],
+            request["cost"]["step_check"]) == ("rig", 0.5, "worst", False)
     options = options_for_profile("rig", {"t_final": 1.5})
     assert request["options"] == options.to_dict()
     assert job["cost"] == describe_cost(0.5, True, "worst", "nominal") and "worst" in job["cost"]
@@ -128,7 +128,7 @@ def test_the_work_cap_counts_scenarios_step_checks_and_substeps(client, server):
     assert iterations * population * steps * 4 <= cap < iterations * population * steps * 4 * 3
     fits = tiny_job(iterations=iterations, population=population, robust=True, options=long_run)
     normalize_job(JobCreate(**fits), server.settings)  # within the cap (not submitted: it would run for hours)
-    detail = _error(client, "/api/jobs", fits | {"step_check": True})
+    detail = _error(client, "/api/jobs", fits | {"cost": fits["cost"] | {"step_check": True}})
     assert detail[0]["loc"] == ["body", "iterations"] and "HELITUNE_MAX_JOB_STEPS" in detail[0]["msg"]
     sampled = {"t_final": 20.0, "controller_rate_hz": 1000.0}  # as many samples as steps above
     normalize_job(JobCreate(**(fits | {"options": sampled})), server.settings)
@@ -137,9 +137,9 @@ def test_the_work_cap_counts_scenarios_step_checks_and_substeps(client, server):
 
 
 def test_a_job_stored_before_the_cost_fields_reads_and_runs_with_their_defaults(tmp_path):
-    old = normalize_job(JobCreate(**tiny_job(iterations=2)), Settings())
-    for name in ("profile", "effort_weight", "robust_aggregate", "step_check"):
-        del old[name]
+    spec = normalize_job(JobCreate(**tiny_job(iterations=2)), Settings())
+    # the flat request of a job stored before profiles and the cost fields (spec version 0)
+    old = {k: v for k, v in spec.items() if k not in ("spec_version", "cost", "profile")} | {"scenario": "nominal"}
     old["options"] = {k: v for k, v in old["options"].items() if k in ("t_final", "dt", "k_role")}
     db = Database(tmp_path / "old.sqlite3")
     try:
@@ -147,7 +147,8 @@ def test_a_job_stored_before_the_cost_fields_reads_and_runs_with_their_defaults(
         job = JobPublic.from_row(db.get_job(row["id"]))
     finally:
         db.close()
-    assert (job.request.profile, job.request.effort_weight, job.request.robust_aggregate) == ("paper", 0.0, "mean")
+    assert (job.request.profile, job.request.cost.effort_weight, job.request.cost.robust_aggregate) == \
+        ("paper", 0.0, "mean")
     assert job.cost == "RMSE, scenario nominal"
     events = []
     assert run_job(JobSpec(row["id"], old, None, 1e9), lambda kind, payload: events.append(kind)) == "done"
@@ -180,7 +181,7 @@ def test_a_job_takes_the_step_tolerance_campaigns_have_and_its_worker_minimizes_
                     options={"t_final": 1.5, "dt": 0.004})
     job = client.wait_finished(client.submit(body)["id"], timeout=180)
     assert job["status"] == "completed", job
-    assert job["request"]["step_tolerance"] == 0.02
+    assert job["request"]["cost"]["step_tolerance"] == 0.02
     assert job["cost"] == describe_cost(0.0, False, "mean", "nominal", step_check=True, step_tolerance=0.02)
     assert "differ by more than 0.02" in job["cost"]
     options = ModelOptions.from_dict(job["request"]["options"])
@@ -188,7 +189,7 @@ def test_a_job_takes_the_step_tolerance_campaigns_have_and_its_worker_minimizes_
     best = vector_from_dict(job["best_params"])
     assert penalised(best)[0] == pytest.approx(job["best_cost"], rel=1e-12)
     # a stored request from before the field (none in it) still builds its solver: no tolerance
-    old = {key: value for key, value in job["request"].items() if key != "step_tolerance"}
+    old = job["request"] | {"cost": {k: v for k, v in job["request"]["cost"].items() if k != "step_tolerance"}}
     assert build_solver(old).objective.step_tolerance is None
     for bad, words in (({"step_tolerance": 0.02}, "needs step_check"),
                        ({"step_check": True, "step_tolerance": 0.0}, "greater than 0"),
@@ -196,4 +197,4 @@ def test_a_job_takes_the_step_tolerance_campaigns_have_and_its_worker_minimizes_
         refused = client.http.post("/api/jobs", json=tiny_job(**bad))
         assert refused.status_code == 422, refused.text
         detail = refused.json()["detail"][0]
-        assert detail["loc"] == ["body", "step_tolerance"] and words in detail["msg"], detail
+        assert detail["loc"] == ["body", "cost", "step_tolerance"] and words in detail["msg"], detail

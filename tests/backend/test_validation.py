@@ -35,7 +35,7 @@ BAD_JOBS = [
     ({"iterations": 10.5}, ["iterations"], "integer"),
     ({"population": True}, ["population"], "integer"),
     ({"seed": "x"}, ["seed"], "integer"),
-    ({"robust": "yes"}, ["robust"], "boolean"),
+    ({"robust": "yes"}, ["cost", "robust"], "boolean"),
     ({"algorithm": 5}, ["algorithm"], "string"),
     ({"hyperparameters": [1, 2]}, ["hyperparameters"], "dictionary"),
     ({"hyperparameters": {"w0": "1"}}, ["hyperparameters", "w0"], "number"),
@@ -58,17 +58,19 @@ BAD_JOBS = [
     ({"options": {"integrator": "rk45"}}, ["options", "integrator"], "rk4"),
     ({"bound_policy": "loose"}, ["bound_policy"], "paper"),
     ({"profile": "lab"}, ["profile"], "paper", "rig"),
-    ({"effort_weight": 1001}, ["effort_weight"], "less than or equal to 1000"),
-    ({"effort_weight": -0.1}, ["effort_weight"], "greater than or equal to 0"),
-    ({"effort_weight": "0.1"}, ["effort_weight"], "number"),
-    ({"robust_aggregate": "median"}, ["robust_aggregate"], "mean", "worst"),
-    ({"step_check": "yes"}, ["step_check"], "boolean"),
+    ({"effort_weight": 1001}, ["cost", "effort_weight"], "less than or equal to 1000"),
+    ({"effort_weight": -0.1}, ["cost", "effort_weight"], "greater than or equal to 0"),
+    ({"effort_weight": "0.1"}, ["cost", "effort_weight"], "number"),
+    ({"robust_aggregate": "median"}, ["cost", "robust_aggregate"], "mean", "worst"),
+    ({"step_check": "yes"}, ["cost", "step_check"], "boolean"),
     ({"options": {"t_final": 120, "dt": 0.0001}, "iterations": 2000, "population": 200},
      ["iterations"], "HELITUNE_MAX_JOB_STEPS"),
     # unknown names
     ({"algorithm": "simulated_annealing"}, ["algorithm"], "unknown algorithm", "mpso"),
     ({"hyperparameters": {"inertia": 0.5}}, ["hyperparameters", "inertia"], "unknown hyperparameter", "w0"),
-    ({"scenario": "moon"}, ["scenario"], "unknown scenario", "nominal"),
+    ({"scenario": "moon"}, ["cost", "scenario"], "nominal", "mass_half"),
+    ({"step_tolerance": 0.05}, ["cost", "step_tolerance"], "needs step_check"),
+    ({"cost": {"colour": "red"}}, ["cost", "colour"], "Extra inputs"),
     ({"options": {"gravity": 1.6}}, ["options", "gravity"], "unknown model option"),
     ({"colour": "red"}, ["colour"], "Extra inputs"),
     # huge numbers
@@ -181,3 +183,11 @@ def test_bad_requests_store_nothing(client):
     for change, *_ in BAD_JOBS[:10]:
         _post(client, "/api/jobs", tiny_job(**change))
     assert client.http.get("/api/jobs").json()["total"] == before
+
+
+def test_a_cost_field_given_flat_as_before_specs_says_where_it_goes_now(client):
+    body = {"algorithm": "pso", "iterations": 10, "population": 8, "robust": True}  # the shape before `cost`
+    status, answer = _post(client, "/api/jobs", body)
+    assert status == 422
+    (error,) = answer["detail"]
+    assert error["loc"] == ["body", "robust"] and 'inside `cost`: {"cost": {"robust": ...}}' in error["msg"]

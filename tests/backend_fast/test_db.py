@@ -51,7 +51,7 @@ def test_a_new_file_gets_the_schema_wal_and_foreign_keys(db, tmp_path):
 def test_reopening_keeps_everything_and_an_unknown_version_is_refused(tmp_path):
     path = tmp_path / "helitune.sqlite3"
     first = Database(path)
-    job_id = first.create_job(_request(label="kept"), 1.0)["id"]
+    job_id = first.create_job(_request(), 1.0, label="kept")["id"]
     first.close()
     again = Database(path)
     assert again.get_job(job_id)["label"] == "kept"
@@ -66,11 +66,11 @@ def test_reopening_keeps_everything_and_an_unknown_version_is_refused(tmp_path):
 
 
 def test_create_job_stores_the_request_and_starts_queued(db):
-    row = db.create_job(_request(label="first", seed=3), 12.5)
+    row = db.create_job(_request(seed=3), 12.5, label="first")
     assert (row["status"], row["iterations"], row["iteration"], row["nfev"], row["label"], row["created_at"]) == \
         ("queued", 10, 0, 0, "first", 12.5)
     assert row["cancel_requested"] == 0 and row["best_cost"] is None and row["resumed_from"] is None
-    assert json.loads(row["request"]) == _request(label="first", seed=3)
+    assert json.loads(row["request"]) == _request(seed=3)  # as given: the label lives in its column
     assert db.create_job(_request(), 13.0)["id"] == row["id"] + 1
     with pytest.raises(ValueError):  # NaN is not JSON: refused, not stored as a string
         db.create_job(_request(x=math.nan), 14.0)
@@ -290,9 +290,9 @@ def test_a_version_1_file_is_migrated_in_place_keeping_its_jobs(tmp_path):
 
 
 def test_backup_file_copies_what_is_committed_and_counts_the_jobs(db, tmp_path):
-    first = db.create_job(_request(label="one"), 1.0)["id"]
+    first = db.create_job(_request(), 1.0, label="one")["id"]
     db.add_iterations(first, [_item(1), _item(2)])
-    db.create_job(_request(label="two"), 2.0)
+    db.create_job(_request(), 2.0, label="two")
     target = tmp_path / "made" / "for" / "backup.sqlite3"
     with db.transaction():
         db.update_job(first, label="not committed")

@@ -13,15 +13,17 @@ from pydantic import ValidationError
 
 from backend.core.config import Settings
 from backend.jobs import JobConflict
-from backend.schemas import JobCreate, SimulateRequest
+from backend.schemas import Cost, JobCreate, SimulateRequest
 from backend.validation import (domain_loc, integration_steps, invalid, model_options, normalize_job,
                                 normalize_simulation)
+from heli_core.cost import COST_FIELD_NAMES
 from heli_core.decision import ParameterError, dict_from_vector, get_preset
 from heli_core.optimize import HyperparameterError, UnknownAlgorithmError, get_algorithm
 from heli_core.options import ModelOptions, OptionError, options_for_profile
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESET
 from heli_core.problem import ROBUST_SCENARIOS
 from heli_core.scenarios import ScenarioError
+from heli_core.spec import OptimizationSpec
 
 SETTINGS = Settings()
 SHORT_OPTIONS = {"t_final": 2.0, "dt": 0.002}
@@ -41,14 +43,20 @@ DOMAIN_REFUSALS = [
      ("iterations",), "HELITUNE_MAX_JOB_STEPS"),
     ({"algorithm": "simulated_annealing"}, ("algorithm",), "unknown algorithm", "mpso"),
     ({"hyperparameters": {"inertia": 0.5}}, ("hyperparameters", "inertia"), "unknown hyperparameter", "w0"),
-    ({"scenario": "moon"}, ("scenario",), "unknown scenario", "nominal"),
     ({"options": {"gravity": 1.6}}, ("options", "gravity"), "unknown model option"),
     ({"options": {"t_final": 10**400}}, ("options", "t_final"), "integer of 1329 bits"),
 ]
 
 
+def nest_cost(body) -> dict:
+    """A request with its cost fields (heli_core.cost) moved into its `cost` object, as the API takes them."""
+    cost = {k: body.pop(k) for k in list(body) if k in COST_FIELD_NAMES}
+    return body | ({"cost": body.get("cost", {}) | cost} if cost else {})
+
+
 def tiny_job(**overrides):
-    return {"algorithm": "pso", "iterations": 10, "population": 8, "seed": 1, "options": SHORT_OPTIONS} | overrides
+    return nest_cost({"algorithm": "pso", "iterations": 10, "population": 8, "seed": 1, "options": SHORT_OPTIONS}
+                     | overrides)
 
 
 def _refusal(call) -> tuple[tuple, str]:
@@ -80,8 +88,9 @@ def test_a_job_is_stored_as_it_will_run():
     defaults = {hp.name: hp.default for hp in get_algorithm("mpso").hyperparameters}
     assert request["hyperparameters"] == defaults | {"elimination_period": 7}
     assert request["options"] == ModelOptions(t_final=2.0).to_dict()
-    assert {k: v for k, v in request.items() if k not in ("seed", "hyperparameters", "options")} == \
-        {k: v for k, v in body.model_dump().items() if k not in ("seed", "hyperparameters", "options")}
+    assert request == OptimizationSpec.from_dict(request).to_dict()  # stored as is: the spec
+    assert {k: v for k, v in request.items() if k not in ("seed", "hyperparameters", "options", "spec_version")} == \
+        {k: v for k, v in body.model_dump().items() if k not in ("seed", "hyperparameters", "options", "label")}
     assert normalize_job(JobCreate(**tiny_job(seed=5)), SETTINGS)["seed"] == 5
 
 
@@ -162,7 +171,7 @@ def test_a_preset_simulation_is_resolved_and_pid_baseline_implies_the_pid():
 
 def test_a_jobs_simulation_takes_its_scenario_and_options_unless_given():
     best = dict_from_vector(get_preset("helitune_de"))
-    job_request = {"scenario": "mass_half", "options": {"t_final": 3.0}}
+    job_request = {"cost": {"scenario": "mass_half"}, "options": {"t_final": 3.0}}
     call = normalize_simulation(_simulation(job_id=4), SETTINGS, job_request, best)
     assert (call.scenario, call.options, call.controller) == ("mass_half", ModelOptions(t_final=3.0), "fuzzy")
     assert call.param_dict() == pytest.approx(best)
@@ -228,7 +237,7 @@ def test_no_source_at_all_says_none_was_given():
 
 def test_a_jobs_simulation_with_another_controller_says_why():
     where, message = _refusal(lambda: normalize_simulation(
-        _simulation(job_id=4, controller="pid"), SETTINGS, {"scenario": "nominal", "options": {}},
+        _simulation(job_id=4, controller="pid"), SETTINGS, {"cost": {"scenario": "nominal"}, "options": {}},
         dict_from_vector(get_preset("helitune_de"))))
     assert where == ("controller",) and message == "a job's parameters are fuzzy-controller parameters"
 
@@ -236,7 +245,7 @@ def test_a_jobs_simulation_with_another_controller_says_why():
 def test_a_jobs_simulation_keeps_the_jobs_profile_unless_another_is_given():
     best = dict_from_vector(get_preset("helitune_de"))
     rig = options_for_profile("rig", {"t_final": 3.0})
-    job_request = {"scenario": "nominal", "profile": "rig", "options": rig.to_dict()}
+    job_request = {"cost": {"scenario": "nominal"}, "profile": "rig", "options": rig.to_dict()}
     assert normalize_simulation(_simulation(job_id=4), SETTINGS, job_request, best).options == rig
     # options given: on top of the job's profile, not of the default one
     call = normalize_simulation(_simulation(job_id=4, options={"t_final": 1.0}), SETTINGS, job_request, best)
@@ -244,7 +253,7 @@ def test_a_jobs_simulation_keeps_the_jobs_profile_unless_another_is_given():
     # a profile given: that profile, not the job's resolved options
     call = normalize_simulation(_simulation(job_id=4, profile="paper"), SETTINGS, job_request, best)
     assert call.options == options_for_profile("paper", {})
-    older = {"scenario": "nominal", "options": {"t_final": 2.0}}  # a job stored before profiles existed
+    older = {"cost": {"scenario": "nominal"}, "options": {"t_final": 2.0}}  # a job stored before profiles existed
     call = normalize_simulation(_simulation(job_id=4, options={"dt": 0.002}), SETTINGS, older, best)
     assert call.options == options_for_profile("paper", {"dt": 0.002})
 
@@ -264,11 +273,14 @@ def test_the_work_bound_counts_the_step_check_as_three_simulations():
     assert where == ("iterations",) and "simulations per candidate (3)" in message
 
 
-@pytest.mark.parametrize(("field", "value"), [("effort_weight", -1.0), ("robust_aggregate", "median")])
+@pytest.mark.parametrize(("field", "value"), [("effort_weight", -1.0), ("robust_aggregate", "median"),
+                                              ("scenario", "moon"), ("step_tolerance", 0.1)])
 def test_cost_options_are_checked_by_heli_core_even_past_the_schema(field, value):
-    body = JobCreate.model_construct(**(JobCreate(**tiny_job()).model_dump() | {field: value}))
+    body = JobCreate(**tiny_job())
+    body.cost = Cost.model_construct(**(body.cost.model_dump() | {field: value}))  # past pydantic's checks
     where, message = _refusal(lambda: normalize_job(body, SETTINGS))
-    assert where == (field,) and "must be " in message and repr(value) in message
+    assert where == ("cost", field) and message.startswith(f"{field}: ")
+    assert repr(value) in message or "needs step_check" in message
 
 
 def test_a_field_error_a_route_lets_through_is_the_422_of_its_field():

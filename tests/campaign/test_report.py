@@ -11,6 +11,7 @@ import re
 import numpy as np
 import pytest
 
+from heli_core.cost import COST_FIELD_NAMES, CostSpec
 from heli_core.campaign import CampaignConfig, build_report
 from heli_core.campaign.report import ReportOptions, render_report
 from heli_core.campaign.runner import RUN_FORMAT, run_name, write_json_atomic
@@ -32,8 +33,9 @@ def record(config: CampaignConfig, alg: str, run: int, cost: float, params: dict
 
 def constructed(costs: dict[str, list[float]], **settings) -> tuple[CampaignConfig, dict]:
     runs = len(next(iter(costs.values())))
+    cost = CostSpec(**{k: settings.pop(k) for k in list(settings) if k in COST_FIELD_NAMES})
     config = CampaignConfig(runs=runs, iterations=4, population=6, algorithms=list(costs),
-                            options={"t_final": 2.0}, **settings)
+                            options={"t_final": 2.0}, cost=cost, **settings)
     return config, {(a, r): record(config, a, r, c) for a, values in costs.items() for r, c in enumerate(values)}
 
 

@@ -16,6 +16,7 @@ from heli_core.optimize import (REGISTRY, SOLVERS, CountError, HyperparameterErr
 from heli_core.options import OptionError, ProfileError
 from heli_core.problem import CostOptionError, bounds_for
 from heli_core.scenarios import ScenarioError, get_scenario
+from heli_core.spec import LimitError, SpecError
 
 ERRORS = [
     (OptionError("dt", "too big"), ("options", "dt"), "dt: too big"),
@@ -27,8 +28,10 @@ ERRORS = [
      ("hyperparameters", "w0"), "hyperparameter 'w0' of pso must be between 0 and 2, got 5"),
     (UnknownAlgorithmError("unknown algorithm 'sa'; valid: mpso"), ("algorithm",), "unknown algorithm 'sa'"),
     (CountError("popsize", "popsize of ga must be at least 4, got 2"), ("population",), "popsize of ga must"),
-    (CostOptionError("effort_weight", "must be at least 0"), ("effort_weight",), "effort_weight: must be"),
+    (CostOptionError("effort_weight", "must be at least 0"), ("cost", "effort_weight"), "effort_weight: must be"),
     (CampaignConfigError("runs", "must be an integer"), ("runs",), "runs: must be an integer"),
+    (SpecError("seed", "must be an integer"), ("seed",), "seed: must be an integer"),
+    (LimitError("iterations", "must be at most 10 (X), got 11"), ("iterations",), "must be at most 10 (X)"),
 ]
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+from heli_core.cost import COST_FIELD_NAMES
+
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "test-artifacts" / "frontend"
 VIEWPORT = {"width": 1280, "height": 800}
@@ -60,7 +62,8 @@ def screenshot(page, name: str) -> Path:
 def create_job(api, **overrides) -> dict:
     body = {"algorithm": "pso", "iterations": 20, "population": 8, "seed": 1, "options": dict(SHORT)}
     body.update(overrides)
-    response = api.post("api/jobs", json=body)
+    cost = {k: body.pop(k) for k in list(body) if k in COST_FIELD_NAMES}
+    response = api.post("api/jobs", json=body | ({"cost": cost} if cost else {}))
     assert response.status_code == 201, response.text
     return response.json()
 

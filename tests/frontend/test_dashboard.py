@@ -357,8 +357,9 @@ def test_keyboard_focus_order_and_tabs(page):
     for _ in range(12):
         page.keyboard.press("Tab")
         order.append(page.evaluate("document.activeElement.id"))
-    assert order == ["theme-toggle", "f-algorithm", "f-iterations", "f-population", "f-seed", "f-profile", "f-scenario",
-                     "f-bound-policy", "f-label", "f-robust", "f-effort-weight", "f-step-check"]  # aggregate: robust only
+    assert order == ["theme-toggle", "f-algorithm", "f-iterations", "f-population", "f-seed", "f-profile",
+                     "f-bound-policy", "f-label", "f-scenario", "f-robust", "f-effort-weight",
+                     "f-step-check"]  # the cost fields in their fieldset; aggregate and tolerance: off until switched
     # Arrow keys move between tabs (WAI-ARIA tabs pattern); the hash follows.
     page.focus("#tab-optimize")
     page.keyboard.press("ArrowRight")

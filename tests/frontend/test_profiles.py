@@ -138,6 +138,14 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     console.allow(r"status of 422")
     open_dashboard(page)
     rig_profile = rig(api)
+    # the cost fields are the service's: one input per GET /api/cost-fields in both forms
+    fields = api.get("api/cost-fields").json()
+    for field in fields:
+        dashed = field["name"].replace("_", "-")
+        for form in ("#job-form", "#campaign-form"):
+            prefix = "f" if form == "#job-form" else "cf"
+            assert page.locator(f"{form} #{prefix}-{dashed}[name={field['name']}]").count() == 1, (form, field)
+    assert page.is_disabled("#f-step-tolerance")  # needs the step check
     page.select_option("#f-profile", rig_profile["name"])
     assert page.is_checked("#job-opt-rotor_limits")
     assert page.is_disabled("#f-robust-aggregate")
@@ -170,8 +178,9 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     job = wait_job(api, job_id, timeout=120)
     assert job["status"] == "completed", job
     request = job["request"]
-    assert (request["profile"], request["effort_weight"], request["robust_aggregate"], request["step_check"],
-            request["step_tolerance"]) == (rig_profile["name"], 0.5, "worst", True, 0.05)
+    cost = request["cost"]
+    assert (request["profile"], cost["effort_weight"], cost["robust_aggregate"], cost["step_check"],
+            cost["step_tolerance"]) == (rig_profile["name"], 0.5, "worst", True, 0.05)
     assert request["options"]["rotor_limits"] is True and request["options"]["t_final"] == SHORT["t_final"]
     page.wait_for_selector(f"#job-row-{job_id}[data-status=completed]")
     assert job["cost"] in page.inner_text(f"#job-row-{job_id} .job-cost")

@@ -8,6 +8,7 @@ import os
 import schemathesis
 
 from backend.validation import integration_steps
+from heli_core.cost import COST_FIELDS
 from heli_core.optimize import REGISTRY
 from heli_core.options import OptionError, ProfileError, options_for_profile
 
@@ -77,10 +78,12 @@ def breaks_campaign_rules(campaign: dict) -> bool:
 
 
 def breaks_cost_rules(body: dict) -> bool:
-    """A job's, a campaign's or POST /api/cost's body with a step_tolerance but no step check."""
-    tolerance = body.get("step_tolerance")
-    return (isinstance(tolerance, (int, float)) and not isinstance(tolerance, bool)
-            and body.get("step_check") is not True)
+    """A job's or a campaign's `cost`, or POST /api/cost's body, with a field set (a step_tolerance)
+    whose switch (step_check) is off: COST_RULES, from heli_core.cost's `needs`."""
+    cost = body.get("cost") if isinstance(body.get("cost"), dict) else body
+    return any(field.needs and field.refused_without_need and field.name in cost
+               and cost[field.name] != field.default and cost.get(field.needs) is not True
+               for field in COST_FIELDS)
 
 
 def keeps_the_schema_only_rules(body) -> bool:

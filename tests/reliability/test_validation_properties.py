@@ -35,9 +35,10 @@ from .conftest import serve
 
 JOB = {"algorithm": "pso", "iterations": 2, "population": 8, "seed": 1, "options": {"t_final": 0.2, "dt": 0.002}}
 SIMULATE = {"preset": "paper_mpso", "options": {"t_final": 0.2}, "points": 10}
-JOB_FIELDS = ["algorithm", "hyperparameters", "iterations", "population", "seed", "scenario", "options",
-              "bound_policy", "robust", "label", "profile", "effort_weight", "robust_aggregate", "step_check",
-              "options.t_final", "options.dt", "hyperparameters.w0"]
+JOB_FIELDS = ["algorithm", "hyperparameters", "iterations", "population", "seed", "options", "bound_policy",
+              "label", "profile", "cost", "cost.scenario", "cost.robust", "cost.effort_weight", "cost.robust_aggregate",
+              "cost.step_check", "cost.step_tolerance", "options.t_final", "options.dt", "hyperparameters.w0"]
+FLOAT_FIELDS = ("cost.effort_weight", "cost.step_tolerance")  # an integer given is stored as the float
 SIMULATE_FIELDS = ["params", "preset", "job_id", "controller", "scenario", "profile", "options", "points",
                    "options.t_final", "options.dt"]
 SOURCES = ("params", "preset", "job_id")
@@ -57,6 +58,11 @@ NEAR_VALID = {
     "algorithm": st.sampled_from(sorted(REGISTRY)), "hyperparameters": st.just({}),
     "iterations": st.integers(0, 8), "population": st.integers(0, 12),
     "seed": st.none() | st.integers(-1, 2**63), "scenario": st.sampled_from(sorted(SCENARIOS)),
+    "cost": st.just({}) | st.fixed_dictionaries({"robust": st.booleans()}),
+    "cost.scenario": st.sampled_from(sorted(SCENARIOS)), "cost.robust": st.booleans(),
+    "cost.effort_weight": st.floats(-0.1, MAX_EFFORT_WEIGHT * 1.1),
+    "cost.robust_aggregate": st.sampled_from(ROBUST_AGGREGATES), "cost.step_check": st.booleans(),
+    "cost.step_tolerance": st.none() | st.floats(-0.1, 1.1),
     "options": st.fixed_dictionaries({"t_final": small_t}), "bound_policy": st.sampled_from(["paper", "table4", "wide"]),
     "robust": st.booleans(), "label": st.none() | text, "profile": st.sampled_from(sorted(PROFILES)),
     "effort_weight": st.floats(-0.1, MAX_EFFORT_WEIGHT * 1.1), "robust_aggregate": st.sampled_from(ROBUST_AGGREGATES),
@@ -144,8 +150,9 @@ def test_any_value_in_a_job_field_is_accepted_and_stored_or_refused_naming_it(se
     if isinstance(value, dict):  # hyperparameters, options: the given ones, the rest filled in
         assert {k: stored[k] for k in value} == value
     elif field != "seed" or value is not None:  # a null seed is drawn
-        assert stored == value and type(stored) is (int if isinstance(value, float) and field in
-                                                     ("iterations", "population", "seed") else type(value))
+        integral = isinstance(value, float) and field in ("iterations", "population", "seed")
+        as_float = isinstance(value, int) and not isinstance(value, bool) and field in FLOAT_FIELDS
+        assert stored == value and type(stored) is (int if integral else float if as_float else type(value))
 
 
 def check_simulation(live: LiveServer, body: dict[str, Any], response) -> None:

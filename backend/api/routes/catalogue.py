@@ -6,6 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter
 
+from heli_core.cost import COST_FIELDS
 from heli_core.decision import PRESETS, bounds_table, dict_from_vector
 from heli_core.optimize import REGISTRY
 from heli_core.options import OPTION_SPECS, PROFILES
@@ -49,6 +50,17 @@ async def scenarios() -> list[dict[str, Any]]:
             responses={200: {"content": {"application/json": {"example": [OPTION_SPECS[-3].to_dict()]}}}})
 async def options() -> list[dict[str, Any]]:
     return [spec.to_dict() for spec in OPTION_SPECS]
+
+
+@router.get("/cost-fields", summary="The cost fields of a job and a campaign, with defaults and limits",
+            description="heli_core.cost.CostSpec's fields as the `cost` object of POST /api/jobs, POST "
+                        "/api/campaigns and POST /api/cost takes them: kind (bool, choice, float), default, "
+                        "label, limits (`low_open`: the lower one excluded), `nullable`, and `needs`: the switch "
+                        "a field acts under (refused without it when `refused_without_need`). The forms are "
+                        "made from this list.",
+            responses={200: {"content": {"application/json": {"example": [COST_FIELDS[-1].to_dict()]}}}})
+async def cost_fields() -> list[dict[str, Any]]:
+    return [info.to_dict() for info in COST_FIELDS]
 
 
 @router.get("/profiles", summary="The model profiles: named sets of option values",

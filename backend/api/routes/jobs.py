@@ -16,8 +16,10 @@ from ...db import HISTORY_COLUMNS
 from ...jobs import JobConflict
 
 from ...core.config import MAX_SQLITE_INT
-from ...schemas import CostDescription, CostRequest, IterationItem, JobCreate, JobList, JobPublic, Status
-from ...validation import check_cost_fields, check_scenario, normalize_job
+from heli_core.cost import CostOptionError
+
+from ...schemas import Cost, CostDescription, IterationItem, JobCreate, JobList, JobPublic, Status
+from ...validation import invalid, normalize_job
 from ..deps import JobsDep, SettingsDep
 from ..errors import CONFLICT, NOT_FOUND, QUEUE_FULL, TOO_LARGE
 from ..fairness import client_of
@@ -32,17 +34,19 @@ JobId = Annotated[int, Path(ge=1, le=MAX_SQLITE_INT, description="job id")]
                          "process when one is free (status queued until then).",
              responses={**QUEUE_FULL, **TOO_LARGE})
 async def create_job(body: JobCreate, request: Request, jobs: JobsDep, settings: SettingsDep) -> JobPublic:
-    return jobs.submit(normalize_job(body, settings), client_of(request))
+    return jobs.submit(normalize_job(body, settings), client_of(request), label=body.label)
 
 
 @router.post("/cost", response_model=CostDescription, summary="Describe a job's cost",
-             description="The sentence a job with these cost fields (those of POST /api/jobs) carries as its "
-                         "`cost`: what a candidate's cost is. The job form shows it as the fields change.",
+             description="The sentence a job with this `cost` (that of POST /api/jobs) carries as its "
+                         "`cost` text: what a candidate's cost is. The job form shows it as the fields change.",
              responses={**TOO_LARGE})
-async def describe_cost_route(body: CostRequest) -> CostDescription:
-    check_scenario(body.scenario)
-    check_cost_fields(body)
-    return CostDescription(description=body.cost_description())
+async def describe_cost_route(body: Cost) -> CostDescription:  # type: ignore[valid-type]
+    try:
+        cost = body.to_spec().check()
+    except CostOptionError as exc:  # its loc is ("cost", field); here the body is the cost
+        raise invalid(exc.loc[1:], str(exc)) from None
+    return CostDescription(description=cost.describe())
 
 
 @router.get("/jobs", response_model=JobList, summary="List jobs, newest first")
