@@ -73,6 +73,8 @@ OPTION_LABELS: dict[str, str] = {
     "rotor_limits": "Rotor thrust limits",
     "rotor_thrust_min": "Rotor thrust minimum",
     "rotor_thrust_max": "Rotor thrust maximum",
+    "rotor_allocation": "Rotor allocation under saturation",
+    "reverse_thrust_factor": "Reverse thrust factor",
     "controller_rate_hz": "Controller sampling rate",
     "plant_substeps": "Plant substeps per sample",
     "reference_amplitude_roll": "Roll reference amplitude",
@@ -134,6 +136,18 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("rotor_thrust_max", "float", RIG_ROTOR_THRUST_MAX,
                "[N] highest thrust of one rotor (Quanser: K_f 0.1188 N/V x 24 V = 2.85 N).",
                "eq. 1 (actuators)", low=-100.0, high=100.0),
+    OptionSpec("rotor_allocation", "choice", "per_rotor",
+               "How the demanded u1, u2 become rotor forces when a rotor saturates (with rotor_limits): "
+               "per_rotor clips each rotor's force (u1 +- u2) / 2 on its own, so a saturated rotor can "
+               "reverse the applied u1 against the demand; collective_first clamps u1 to the rotors' "
+               "collective range [2 F_min, 2 F_max] first and gives u2 what the two rotors have left, so "
+               "the applied u1 keeps the demand's sign and the pitch axis takes the cut.",
+               "eqs. 6-7 (actuators)", choices=("per_rotor", "collective_first")),
+    OptionSpec("reverse_thrust_factor", "float", 1.0,
+               "A rotor driven in reverse gives this fraction of the force the linear model promises "
+               "(thrust K_f V for V >= 0, r K_f V below; 1: Quanser's linear model). With rotor_limits, "
+               "after the allocation; the controller does not know it.", "eq. 1 (actuators)",
+               low=0.0, high=1.0),
     OptionSpec("controller_rate_hz", "float", 0.0,
                "[Hz] sample rate of a digital controller that holds u1, u2 between samples (zero-order "
                "hold); 0 = continuous-time controller integrated with the plant.",
@@ -182,6 +196,8 @@ class ModelOptions:
     rotor_limits: bool = False
     rotor_thrust_min: float = -RIG_ROTOR_THRUST_MAX
     rotor_thrust_max: float = RIG_ROTOR_THRUST_MAX
+    rotor_allocation: str = "per_rotor"
+    reverse_thrust_factor: float = 1.0
     controller_rate_hz: float = 0.0
     plant_substeps: int = 1
     reference_amplitude_roll: float = 1.0

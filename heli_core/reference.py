@@ -64,12 +64,19 @@ class ReferenceLoop:
         return r, rate * r * (1.0 - r)
 
     def rotor_forces(self, u1: float, u2: float) -> tuple[float, float]:
-        """(F_f, F_b) [N] applied: the demanded ones, clipped when the rotor limits are on."""
+        """(F_f, F_b) [N] applied: the demanded ones; with the rotor limits, allocated (per rotor
+        or collective first), clipped, and a reversed rotor's force times reverse_thrust_factor."""
         f_front, f_back = 0.5 * (u1 + u2), 0.5 * (u1 - u2)
-        if self.options.rotor_limits:
-            low, high = self.options.rotor_thrust_min, self.options.rotor_thrust_max
-            f_front, f_back = min(max(f_front, low), high), min(max(f_back, low), high)
-        return f_front, f_back
+        if not self.options.rotor_limits:
+            return f_front, f_back
+        low, high = self.options.rotor_thrust_min, self.options.rotor_thrust_max
+        if self.options.rotor_allocation == "collective_first":  # u1 first, u2 gets what is left
+            u1 = min(max(u1, 2 * low), 2 * high)
+            u2 = min(max(u2, max(2 * low - u1, u1 - 2 * high)), min(2 * high - u1, u1 - 2 * low))
+            f_front, f_back = 0.5 * (u1 + u2), 0.5 * (u1 - u2)
+        f_front, f_back = min(max(f_front, low), high), min(max(f_back, low), high)
+        r = self.options.reverse_thrust_factor
+        return (f_front if f_front >= 0 else r * f_front), (f_back if f_back >= 0 else r * f_back)
 
     def plant_derivative(self, t: float, y: np.ndarray, u1: float, u2: float,
                          torque_time: float | None = None) -> np.ndarray:

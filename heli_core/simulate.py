@@ -82,6 +82,8 @@ def pack(scenario: str | Scenario = "nominal", options: ModelOptions | None = No
     opt[K.OPT_ROTOR_LIMITS_ON] = 1.0 if options.rotor_limits else 0.0
     opt[K.OPT_F_MIN] = options.rotor_thrust_min
     opt[K.OPT_F_MAX] = options.rotor_thrust_max
+    opt[K.OPT_ALLOCATION] = ("per_rotor", "collective_first").index(options.rotor_allocation)
+    opt[K.OPT_REVERSE_FACTOR] = options.reverse_thrust_factor
     opt[K.OPT_SAMPLED] = 1.0 if options.sampled else 0.0
     opt[K.OPT_SUBSTEPS] = options.plant_substeps
     opt[K.OPT_REF_AMP_ROLL] = options.reference_amplitude_roll

@@ -31,7 +31,7 @@ from .layouts import *  # noqa: F401,F403  (the OPT_*, C_*, Y_*, SIG_*, RES_* in
 from .decoupling import COS_FLOOR
 from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, closed_loop_cost_batch, closed_loop_rhs, run_closed_loop
 from .mathfn import EXP_MAX, EXP_MIN, TRIG_RANGE, atan2_right, cos_poly, exp_poly, sin_cos
-from .plant import apply_limits, plant_accelerations, rotor_thrust
+from .plant import apply_limits, plant_accelerations, rotor_forces, rotor_thrust
 from .population import MAX_LANES, MIN_BLOCK_ROWS, fuzzy_costs_lanes, lanes_apply, population_costs
 from .scenario import reference, step_disturbances
 

@@ -40,7 +40,9 @@ OPT_SUBSTEPS = 20  # plant RK4 steps per sample (sampled only)
 OPT_REF_AMP_ROLL = 21  # [rad]
 OPT_REF_AMP_YAW = 22  # [rad]
 OPT_EFFORT_WEIGHT = 23  # lambda of the cost RMSE + lambda IACS / T (closed_loop_cost only)
-OPT_SIZE = 24
+OPT_ALLOCATION = 24  # 0 per rotor (each rotor clipped), 1 collective first (rotor_allocation)
+OPT_REVERSE_FACTOR = 25  # a reversed rotor's share of its force (reverse_thrust_factor)
+OPT_SIZE = 26
 
 CONTROLLER_FUZZY = 0
 CONTROLLER_PID = 1

@@ -12,9 +12,9 @@ from numba import njit, prange
 
 from .layouts import (
     C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, N_RULES, N_SIG, N_STATE_FUZZY, N_STATE_PID, OPT_CONTROLLER,
-    OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
+    OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
     OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
-    OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
+    OPT_REVERSE_FACTOR, OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
     RES_PEAK_BACK, RES_PEAK_FRONT, RES_ROWS, RES_SAMPLES, RES_SAT_BACK, RES_SAT_FRONT, RES_SIZE,
     RES_T_END, SIG_DE_EPS, SIG_DE_PSI, SIG_DE_THETA, SIG_E_EPS, SIG_E_PSI, SIG_E_THETA, SIG_EPS,
     SIG_EPS_D, SIG_FB, SIG_FB_DEMAND, SIG_FF, SIG_FF_DEMAND, SIG_PSI, SIG_PSI_D, SIG_T, SIG_THETA,
@@ -26,7 +26,7 @@ from .mathfn import cos_call
 from .decoupling import floored_cos, pitch_reference, thrust_sign, total_thrust
 from .pid import pid_output
 from .fuzzy import fuzzy_axis, pack_fuzzy_coef
-from .plant import apply_limits, plant_accelerations, plant_rk4_step, rotor_thrust
+from .plant import apply_limits, plant_accelerations, plant_rk4_step, rotor_forces
 from .scenario import reference, step_disturbances
 
 
@@ -99,14 +99,15 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
     # corrected eq. 6-7: u1^2 = v1^2 + v2^2 / cos^2(eps), sign(u1) = sign(v1)
     u1 = total_thrust(v1, v2, cos_eps, sgn)
 
-    # actuators: each rotor's thrust clipped to its range, u1, u2 recomputed from the clipped forces
+    # actuators: the rotors' forces within their range (rotor_forces: per rotor or collective first,
+    # and the reverse factor), u1, u2 recomputed from the applied forces
     f_front = 0.5 * (u1 + u2)
     f_back = 0.5 * (u1 - u2)
     sig[SIG_FF_DEMAND] = f_front
     sig[SIG_FB_DEMAND] = f_back
     if opt[OPT_ROTOR_LIMITS_ON] > 0.5:
-        f_front = rotor_thrust(f_front, opt[OPT_F_MIN], opt[OPT_F_MAX])
-        f_back = rotor_thrust(f_back, opt[OPT_F_MIN], opt[OPT_F_MAX])
+        f_front, f_back = rotor_forces(u1, u2, opt[OPT_F_MIN], opt[OPT_F_MAX], opt[OPT_ALLOCATION] > 0.5,
+                                       opt[OPT_REVERSE_FACTOR])
         u1_applied = f_front + f_back
         u2_applied = f_front - f_back
     else:

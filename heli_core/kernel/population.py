@@ -11,17 +11,17 @@ from numba import njit
 
 from .layouts import (
     C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
-    OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
+    OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
     OPT_F_MIN, OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
     OPT_PITCH_RATE_FILTERED, OPT_RK4, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW,
-    OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, Y_CTRL, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS, Y_FILTER,
+    OPT_REVERSE_FACTOR, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, Y_CTRL, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS, Y_FILTER,
     Y_PSI, Y_THETA,
 )
 from .views import borrowed
 from .mathfn import cos_poly, exp_poly
 from .decoupling import floored_cos, pitch_reference_inline, thrust_sign, total_thrust
 from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, pack_fuzzy_coef
-from .plant import accelerations_inline, plant_rk4, rotor_thrust
+from .plant import accelerations_inline, plant_rk4, rotor_forces
 from .scenario import disturbance_torques, reference, step_disturbances
 from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost
 
@@ -184,12 +184,13 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
     clip = opt[OPT_ROTOR_LIMITS_ON] > 0.5
     f_min = opt[OPT_F_MIN]
     f_max = opt[OPT_F_MAX]
+    collective_first = opt[OPT_ALLOCATION] > 0.5
+    reverse = opt[OPT_REVERSE_FACTOR]
     for j in range(n):
         u1 = total_thrust(v1[j], v2[j], cos_l[j], sgn_l[j])
         u2 = u2l[j]
         if clip:
-            f_front = rotor_thrust(0.5 * (u1 + u2), f_min, f_max)
-            f_back = rotor_thrust(0.5 * (u1 - u2), f_min, f_max)
+            f_front, f_back = rotor_forces(u1, u2, f_min, f_max, collective_first, reverse)
             u1a[j] = f_front + f_back
             u2a[j] = f_front - f_back
         else:

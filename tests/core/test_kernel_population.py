@@ -45,6 +45,9 @@ CASES = [
     ("paper", "nominal", {"rotor_limits": True, "roll_limit": True}),
     ("rig", "mass_half", {"plant_substeps": 2}),
     ("rig", "nominal", {"controller_rate_hz": 200.0, "divergence_angle": 1.0}),
+    ("rig", "disturbance", {"t_final": 6.0, "rotor_thrust_min": 0.0, "rotor_allocation": "collective_first"}),
+    ("paper", "nominal", {"rotor_limits": True, "rotor_thrust_min": -1.0, "reverse_thrust_factor": 0.5,
+                          "rotor_allocation": "collective_first"}),
 ]
 
 
