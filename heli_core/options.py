@@ -75,6 +75,8 @@ OPTION_LABELS: dict[str, str] = {
     "rotor_thrust_max": "Rotor thrust maximum",
     "rotor_allocation": "Rotor allocation under saturation",
     "reverse_thrust_factor": "Reverse thrust factor",
+    "pid_derivative": "PID derivative of",
+    "pid_anti_windup": "PID anti-windup",
     "controller_rate_hz": "Controller sampling rate",
     "plant_substeps": "Plant substeps per sample",
     "reference_amplitude_roll": "Roll reference amplitude",
@@ -148,6 +150,16 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
                "(thrust K_f V for V >= 0, r K_f V below; 1: Quanser's linear model). With rotor_limits, "
                "after the allocation; the controller does not know it.", "eq. 1 (actuators)",
                low=0.0, high=1.0),
+    OptionSpec("pid_derivative", "choice", "error",
+               "The PID's derivative term: of the error (de/dt, the references' rates included), or of "
+               "the measurement alone (d(angle)/dt): a reference that moves fast, like the decoupling's "
+               "theta_d, then gives no derivative kick.", "PID baseline (rig v2)",
+               choices=("error", "measurement")),
+    OptionSpec("pid_anti_windup", "choice", "none",
+               "The PID integrals' anti-windup: none, or conditional integration: an axis's integral holds "
+               "while the axis is saturated (a rotor clipped, or its angle on its stop) and its error "
+               "would grow the integral further.", "PID baseline (rig v2)",
+               choices=("none", "conditional")),
     OptionSpec("controller_rate_hz", "float", 0.0,
                "[Hz] sample rate of a digital controller that holds u1, u2 between samples (zero-order "
                "hold); 0 = continuous-time controller integrated with the plant.",
@@ -198,6 +210,8 @@ class ModelOptions:
     rotor_thrust_max: float = RIG_ROTOR_THRUST_MAX
     rotor_allocation: str = "per_rotor"
     reverse_thrust_factor: float = 1.0
+    pid_derivative: str = "error"
+    pid_anti_windup: str = "none"
     controller_rate_hz: float = 0.0
     plant_substeps: int = 1
     reference_amplitude_roll: float = 1.0

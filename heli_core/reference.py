@@ -21,7 +21,7 @@ from .kernel import COS_FLOOR, KPD_FLOOR
 from .options import ModelOptions
 from .params import NOMINAL_PLANT
 from .scenarios import Scenario, get_scenario
-from .simulate import resolve_params
+from .simulate import ROLL_LIMITS_DEG, resolve_params
 
 
 def _lyapunov(kp: float, kd: float, q: float) -> tuple[float, float]:
@@ -129,8 +129,9 @@ class ReferenceLoop:
             v2, dy[14:21] = self.fuzzy(e_psi, de_psi, self.k[1], self.gamma_ep, w[7:14], self.eta_hat[1])
         else:
             g = self.x
-            v1 = -(g[0] * e_eps + g[1] * y[7] + g[2] * de_eps)
-            v2 = -(g[3] * e_psi + g[4] * y[8] + g[5] * de_psi)
+            on_measurement = self.options.pid_derivative == "measurement"
+            v1 = -(g[0] * e_eps + g[1] * y[7] + g[2] * (deps if on_measurement else de_eps))
+            v2 = -(g[3] * e_psi + g[4] * y[8] + g[5] * (dpsi if on_measurement else de_psi))
             dy[7], dy[8] = e_eps, e_psi
         cos_eps = max(math.cos(eps_m), COS_FLOOR)
         sign_v1 = 1.0 if v1 >= 0 else -1.0
@@ -150,11 +151,20 @@ class ReferenceLoop:
             u2, dy[21:28] = self.fuzzy(e_theta, de_theta, self.k[2], self.gamma_t, y[21:28], self.eta_hat[2])
         else:
             g = self.x
-            u2 = -(g[6] * e_theta + g[7] * y[9] + g[8] * de_theta)
+            u2 = -(g[6] * e_theta + g[7] * y[9] + g[8] * (dtheta if self.options.pid_derivative == "measurement"
+                                                          else de_theta))
             dy[9] = e_theta
         u1 = sign_v1 * math.sqrt(v1**2 + v2**2 / cos_eps**2)
         f_front, f_back = self.rotor_forces(u1, u2)
         u1_applied, u2_applied = (f_front + f_back, f_front - f_back) if self.options.rotor_limits else (u1, u2)
+        if self.controller == "pid" and self.options.pid_anti_windup == "conditional":
+            saturated = (f_front, f_back) != (0.5 * (u1 + u2), 0.5 * (u1 - u2))
+            low, high = (math.radians(v) for v in ROLL_LIMITS_DEG)
+            roll_stop = self.options.roll_limit and (eps >= high or eps <= low)
+            pitch_stop = abs(theta) >= self.pitch_limit
+            for row, error, stop in ((7, e_eps, roll_stop), (8, e_psi, False), (9, e_theta, pitch_stop)):
+                if (saturated or stop) and error * y[row] > 0:
+                    dy[row] = 0.0  # conditional integration: the integral holds
         dy[:6] = self.plant_derivative(t, y, u1_applied, u2_applied)
         sig = {"eps": eps, "theta": theta, "psi": psi, "eps_d": amp_eps * r, "theta_d": theta_d,
                "psi_d": amp_psi * r, "e_eps": e_eps, "e_theta": e_theta, "e_psi": e_psi, "v1": v1, "v2": v2,

@@ -84,6 +84,8 @@ def pack(scenario: str | Scenario = "nominal", options: ModelOptions | None = No
     opt[K.OPT_F_MAX] = options.rotor_thrust_max
     opt[K.OPT_ALLOCATION] = ("per_rotor", "collective_first").index(options.rotor_allocation)
     opt[K.OPT_REVERSE_FACTOR] = options.reverse_thrust_factor
+    opt[K.OPT_PID_DERIVATIVE] = ("error", "measurement").index(options.pid_derivative)
+    opt[K.OPT_PID_ANTI_WINDUP] = ("none", "conditional").index(options.pid_anti_windup)
     opt[K.OPT_SAMPLED] = 1.0 if options.sampled else 0.0
     opt[K.OPT_SUBSTEPS] = options.plant_substeps
     opt[K.OPT_REF_AMP_ROLL] = options.reference_amplitude_roll

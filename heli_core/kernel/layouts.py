@@ -42,7 +42,9 @@ OPT_REF_AMP_YAW = 22  # [rad]
 OPT_EFFORT_WEIGHT = 23  # lambda of the cost RMSE + lambda IACS / T (closed_loop_cost only)
 OPT_ALLOCATION = 24  # 0 per rotor (each rotor clipped), 1 collective first (rotor_allocation)
 OPT_REVERSE_FACTOR = 25  # a reversed rotor's share of its force (reverse_thrust_factor)
-OPT_SIZE = 26
+OPT_PID_DERIVATIVE = 26  # PID: 0 derivative of the error, 1 of the measurement (pid_derivative)
+OPT_PID_ANTI_WINDUP = 27  # PID: 0 none, 1 conditional integration (pid_anti_windup)
+OPT_SIZE = 28
 
 CONTROLLER_FUZZY = 0
 CONTROLLER_PID = 1

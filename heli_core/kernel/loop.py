@@ -13,7 +13,7 @@ from numba import njit, prange
 from .layouts import (
     C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, N_RULES, N_SIG, N_STATE_FUZZY, N_STATE_PID, OPT_CONTROLLER,
     OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
-    OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
+    OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PID_ANTI_WINDUP, OPT_PID_DERIVATIVE, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
     OPT_REVERSE_FACTOR, OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
     RES_PEAK_BACK, RES_PEAK_FRONT, RES_ROWS, RES_SAMPLES, RES_SAT_BACK, RES_SAT_FRONT, RES_SIZE,
     RES_T_END, SIG_DE_EPS, SIG_DE_PSI, SIG_DE_THETA, SIG_E_EPS, SIG_E_PSI, SIG_E_THETA, SIG_EPS,
@@ -24,7 +24,7 @@ from .layouts import (
 from .views import borrowed
 from .mathfn import cos_call
 from .decoupling import floored_cos, pitch_reference, thrust_sign, total_thrust
-from .pid import pid_output
+from .pid import pid_hold_saturated, pid_output
 from .fuzzy import fuzzy_axis, pack_fuzzy_coef
 from .plant import apply_limits, plant_accelerations, plant_rk4_step, rotor_forces
 from .scenario import reference, step_disturbances
@@ -72,8 +72,9 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
         v2 = fuzzy_axis(e_psi, de_psi, coef[1], k_role, p12, p22, eta[1], C_GAMMA_EP,
                          y, Y_CTRL + N_RULES, dy, coef, phi)
     else:
-        v1 = pid_output(coef[0], coef[1], coef[2], e_eps, y[Y_CTRL], de_eps)
-        v2 = pid_output(coef[3], coef[4], coef[5], e_psi, y[Y_CTRL + 1], de_psi)
+        on_measurement = opt[OPT_PID_DERIVATIVE] > 0.5  # the references' rates left out
+        v1 = pid_output(coef[0], coef[1], coef[2], e_eps, y[Y_CTRL], y[Y_DEPS] if on_measurement else de_eps)
+        v2 = pid_output(coef[3], coef[4], coef[5], e_psi, y[Y_CTRL + 1], y[Y_DPSI] if on_measurement else de_psi)
         dy[Y_CTRL] = e_eps
         dy[Y_CTRL + 1] = e_psi
 
@@ -93,7 +94,8 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
         u2 = fuzzy_axis(e_theta, de_theta, coef[2], k_role, coef[C_P12], coef[C_P22], eta[2],
                          C_GAMMA_T, y, Y_CTRL + 2 * N_RULES, dy, coef, phi)
     else:
-        u2 = pid_output(coef[6], coef[7], coef[8], e_theta, y[Y_CTRL + 2], de_theta)
+        u2 = pid_output(coef[6], coef[7], coef[8], e_theta, y[Y_CTRL + 2],
+                        y[Y_DTHETA] if opt[OPT_PID_DERIVATIVE] > 0.5 else de_theta)
         dy[Y_CTRL + 2] = e_theta
 
     # corrected eq. 6-7: u1^2 = v1^2 + v2^2 / cos^2(eps), sign(u1) = sign(v1)
@@ -117,6 +119,9 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
     sig[SIG_FB] = f_back
     sig[SIG_U1_APPLIED] = u1_applied
     sig[SIG_U2_APPLIED] = u2_applied
+    if not fuzzy and opt[OPT_PID_ANTI_WINDUP] > 0.5:
+        pid_hold_saturated(y, dy, opt, e_eps, e_psi, e_theta,
+                           f_front != sig[SIG_FF_DEMAND] or f_back != sig[SIG_FB_DEMAND])
 
     if opt[OPT_SAMPLED] < 0.5:  # a sampled loop integrates the plant on its own (plant_rk4_step)
         dd_eps, dd_theta, dd_psi = plant_accelerations(eps, theta, u1_applied, u2_applied, plant,
