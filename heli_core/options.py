@@ -77,6 +77,12 @@ OPTION_LABELS: dict[str, str] = {
     "reverse_thrust_factor": "Reverse thrust factor",
     "pid_derivative": "PID derivative of",
     "pid_anti_windup": "PID anti-windup",
+    "sensing": "Angle sensing",
+    "encoder_counts_elevation": "Elevation encoder counts",
+    "encoder_counts_pitch": "Pitch encoder counts",
+    "encoder_counts_travel": "Travel encoder counts",
+    "rate_estimate": "Rate estimate",
+    "rate_filter_bandwidth": "Rate filter bandwidth",
     "controller_rate_hz": "Controller sampling rate",
     "plant_substeps": "Plant substeps per sample",
     "reference_amplitude_roll": "Roll reference amplitude",
@@ -160,6 +166,24 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
                "while the axis is saturated (a rotor clipped, or its angle on its stop) and its error "
                "would grow the integral further.", "PID baseline (rig v2)",
                choices=("none", "conditional")),
+    OptionSpec("sensing", "choice", "exact",
+               "What the sampled controller reads of the angles: the plant's exact ones, or quadrature "
+               "encoders' (each angle rounded to the nearest count of encoder_counts_*). Needs a sampled "
+               "controller; RMSE stays on the true angles.", "eqs. 4-18 (sensing, rig v2)",
+               choices=("exact", "encoders")),
+    *(OptionSpec(f"encoder_counts_{axis}", "int", counts,
+                 f"[counts/rev] {angle} encoder (Quanser 3 DOF Helicopter: {counts}).", "eqs. 4-18 (sensing)",
+                 low=16, high=10_000_000)
+      for axis, angle, counts in (("elevation", "elevation (roll eps)", 4096), ("pitch", "pitch (theta)", 4096),
+                                  ("travel", "travel (yaw psi)", 8192))),
+    OptionSpec("rate_estimate", "choice", "exact",
+               "The rates the sampled controller reads: the plant's exact ones, or a filtered derivative "
+               "of the measured angles, w s / (s + w), as a forward-Euler state at the sample rate (as "
+               "the controller's other states). Needs a sampled controller.", "eq. 10 (sensing, rig v2)",
+               choices=("exact", "filtered_derivative")),
+    OptionSpec("rate_filter_bandwidth", "float", 100.0,
+               "[rad/s] w of the rate estimate's filtered derivative.", "eq. 10 (sensing)",
+               low=1.0, high=10000.0),
     OptionSpec("controller_rate_hz", "float", 0.0,
                "[Hz] sample rate of a digital controller that holds u1, u2 between samples (zero-order "
                "hold); 0 = continuous-time controller integrated with the plant.",
@@ -212,6 +236,12 @@ class ModelOptions:
     reverse_thrust_factor: float = 1.0
     pid_derivative: str = "error"
     pid_anti_windup: str = "none"
+    sensing: str = "exact"
+    encoder_counts_elevation: int = 4096
+    encoder_counts_pitch: int = 4096
+    encoder_counts_travel: int = 8192
+    rate_estimate: str = "exact"
+    rate_filter_bandwidth: float = 100.0
     controller_rate_hz: float = 0.0
     plant_substeps: int = 1
     reference_amplitude_roll: float = 1.0
@@ -223,6 +253,12 @@ class ModelOptions:
         if self.rotor_thrust_min >= self.rotor_thrust_max:
             raise OptionError("rotor_thrust_min", f"must be below rotor_thrust_max ({self.rotor_thrust_max:g} N), "
                                                   f"got {self.rotor_thrust_min:g}")
+        for name in ("sensing", "rate_estimate"):
+            if getattr(self, name) != "exact" and not self.sampled:
+                raise OptionError(name, f"{getattr(self, name)} needs a sampled controller (controller_rate_hz > 0)")
+        if self.rate_estimate != "exact" and self.rate_filter_bandwidth * self.step >= 2.0:
+            raise OptionError("rate_filter_bandwidth", f"w x sample period must be below 2 (a stable forward-Euler "
+                                                       f"filter), got {self.rate_filter_bandwidth * self.step:g}")
         if 0.0 < self.controller_rate_hz < MIN_CONTROLLER_RATE_HZ:
             raise OptionError("controller_rate_hz", f"must be 0 (continuous) or at least "
                                                     f"{MIN_CONTROLLER_RATE_HZ:g} Hz, got {self.controller_rate_hz:g}")

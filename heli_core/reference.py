@@ -266,7 +266,9 @@ def reference_simulate_sampled(params, scenario: str | Scenario = "nominal", opt
     """The sampled-data loop written plainly: at each t_k the controller's signals and its
     states' derivatives from the Python right-hand side, u1, u2 held while solve_ivp (DOP853)
     integrates eq. 1 alone to t_k+1, then one forward-Euler step of the controller's states.
-    The pitch and roll limits are not modelled: compare runs that stay inside them.
+    The pitch and roll limits are not modelled: compare runs that stay inside them. Sensing
+    (encoder counts, the rates' filtered derivative) is: the controller reads the measured state,
+    the errors of the cost are the true angles'.
     """
     options = options or ModelOptions()
     if not options.sampled:
@@ -276,11 +278,25 @@ def reference_simulate_sampled(params, scenario: str | Scenario = "nominal", opt
     n, ts = options.n_steps, options.step
     y = np.zeros(loop.n_state)
     names = ("eps", "theta", "psi", "e_eps", "e_theta", "e_psi", "v1", "v2", "u1", "u2", "F_f", "F_b")
-    series = {k: np.empty(n + 1) for k in names}
+    series = {k: np.empty(n + 1) for k in names + ("eps_measured", "theta_measured", "psi_measured")}
+    rates = np.zeros(3)  # the rate filters' states (rate_estimate = filtered_derivative)
+    counts = (options.encoder_counts_elevation, options.encoder_counts_pitch, options.encoder_counts_travel)
+    w = options.rate_filter_bandwidth
     for k in range(n + 1):
         t = k * ts
-        sig, dy = loop.signals_and_derivative(t, y)
-        for name in names:
+        ym = y.copy()  # what the controller reads
+        for axis, (angle, rate) in enumerate(((0, 1), (2, 3), (4, 5))):
+            if options.sensing == "encoders":
+                quantum = 2.0 * math.pi / counts[axis]
+                ym[angle] = math.floor(y[angle] / quantum + 0.5) * quantum
+            if options.rate_estimate == "filtered_derivative":
+                ym[rate] = w * (ym[angle] - rates[axis])
+        sig, dy = loop.signals_and_derivative(t, ym)
+        for name, angle in (("eps", 0), ("theta", 2), ("psi", 4)):  # the cost's errors on the true angles
+            sig[f"{name}_measured"] = ym[angle]
+            sig[f"e_{name}"] = sig[f"e_{name}"] - (ym[angle] - y[angle])
+            sig[name] = y[angle]
+        for name in series:
             series[name][k] = sig[name]
         if k == n:
             break
@@ -289,6 +305,7 @@ def reference_simulate_sampled(params, scenario: str | Scenario = "nominal", opt
         sol = solve_ivp(lambda tt, yy: loop.plant_derivative(tt, yy, u1, u2, mid), (t, t + ts), y[:6],
                         method="DOP853", rtol=rtol, atol=atol)
         y = np.concatenate([sol.y[:, -1], y[6:] + ts * dy[6:]])
+        rates = rates + ts * (w * (ym[[0, 2, 4]] - rates))
     rmse = float(np.sqrt(np.mean(series["e_eps"] ** 2 + series["e_theta"] ** 2 + series["e_psi"] ** 2)))
     effort = np.abs(series["v1"]) + np.abs(series["v2"]) + np.abs(series["u2"])
     return {"time": np.arange(n + 1) * ts, "series": series, "rmse": rmse,

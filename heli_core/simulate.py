@@ -40,6 +40,11 @@ SERIES_LABELS: dict[str, str] = {
     "F_b": "back rotor thrust applied [N]", "F_f_demand": "front rotor thrust demanded [N]",
     "F_b_demand": "back rotor thrust demanded [N]", "u1_applied": "u1 applied [N]",
     "u2_applied": "u2 applied [N]",
+    "eps_measured": "roll as the controller reads it [rad]", "theta_measured": "pitch as the controller reads it [rad]",
+    "psi_measured": "yaw as the controller reads it [rad]",
+    "deps_measured": "roll rate as the controller reads it [rad/s]",
+    "dtheta_measured": "pitch rate as the controller reads it [rad/s]",
+    "dpsi_measured": "yaw rate as the controller reads it [rad/s]",
 }
 
 
@@ -86,6 +91,12 @@ def pack(scenario: str | Scenario = "nominal", options: ModelOptions | None = No
     opt[K.OPT_REVERSE_FACTOR] = options.reverse_thrust_factor
     opt[K.OPT_PID_DERIVATIVE] = ("error", "measurement").index(options.pid_derivative)
     opt[K.OPT_PID_ANTI_WINDUP] = ("none", "conditional").index(options.pid_anti_windup)
+    opt[K.OPT_ENCODERS] = 1.0 if options.sensing == "encoders" else 0.0
+    opt[K.OPT_Q_EPS] = 2.0 * math.pi / options.encoder_counts_elevation
+    opt[K.OPT_Q_THETA] = 2.0 * math.pi / options.encoder_counts_pitch
+    opt[K.OPT_Q_PSI] = 2.0 * math.pi / options.encoder_counts_travel
+    opt[K.OPT_RATE_FILTERED] = 1.0 if options.rate_estimate == "filtered_derivative" else 0.0
+    opt[K.OPT_RATE_BW] = options.rate_filter_bandwidth
     opt[K.OPT_SAMPLED] = 1.0 if options.sampled else 0.0
     opt[K.OPT_SUBSTEPS] = options.plant_substeps
     opt[K.OPT_REF_AMP_ROLL] = options.reference_amplitude_roll

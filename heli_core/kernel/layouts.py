@@ -44,7 +44,13 @@ OPT_ALLOCATION = 24  # 0 per rotor (each rotor clipped), 1 collective first (rot
 OPT_REVERSE_FACTOR = 25  # a reversed rotor's share of its force (reverse_thrust_factor)
 OPT_PID_DERIVATIVE = 26  # PID: 0 derivative of the error, 1 of the measurement (pid_derivative)
 OPT_PID_ANTI_WINDUP = 27  # PID: 0 none, 1 conditional integration (pid_anti_windup)
-OPT_SIZE = 28
+OPT_ENCODERS = 28  # 1 the sampled controller reads encoder-quantized angles (sensing = encoders)
+OPT_Q_EPS = 29  # [rad] one encoder count: elevation, pitch, travel
+OPT_Q_THETA = 30
+OPT_Q_PSI = 31
+OPT_RATE_FILTERED = 32  # 1 rates from a filtered derivative of the measured angles (rate_estimate)
+OPT_RATE_BW = 33  # [rad/s] that filter's bandwidth
+OPT_SIZE = 34
 
 CONTROLLER_FUZZY = 0
 CONTROLLER_PID = 1
@@ -72,11 +78,13 @@ SIGNAL_NAMES = (
     "t", "eps", "theta", "psi", "eps_d", "theta_d", "psi_d",
     "e_eps", "e_theta", "e_psi", "v1", "v2", "u1", "u2", "de_eps", "de_theta", "de_psi",
     "F_f_demand", "F_b_demand", "F_f", "F_b", "u1_applied", "u2_applied",
+    "eps_measured", "theta_measured", "psi_measured", "deps_measured", "dtheta_measured", "dpsi_measured",
 )
 N_SIG = len(SIGNAL_NAMES)
 (SIG_T, SIG_EPS, SIG_THETA, SIG_PSI, SIG_EPS_D, SIG_THETA_D, SIG_PSI_D, SIG_E_EPS, SIG_E_THETA,
  SIG_E_PSI, SIG_V1, SIG_V2, SIG_U1, SIG_U2, SIG_DE_EPS, SIG_DE_THETA, SIG_DE_PSI,
- SIG_FF_DEMAND, SIG_FB_DEMAND, SIG_FF, SIG_FB, SIG_U1_APPLIED, SIG_U2_APPLIED) = range(N_SIG)
+ SIG_FF_DEMAND, SIG_FB_DEMAND, SIG_FF, SIG_FB, SIG_U1_APPLIED, SIG_U2_APPLIED,
+ SIG_EPS_MEAS, SIG_THETA_MEAS, SIG_PSI_MEAS, SIG_DEPS_MEAS, SIG_DTHETA_MEAS, SIG_DPSI_MEAS) = range(N_SIG)
 
 # --- result layout (run_closed_loop) -------------------------------------------------------
 (RES_COST, RES_IACS, RES_SAMPLES, RES_DIVERGED, RES_T_END, RES_ROWS, RES_SAT_FRONT, RES_SAT_BACK,

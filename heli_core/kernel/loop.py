@@ -12,12 +12,13 @@ from numba import njit, prange
 
 from .layouts import (
     C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, N_RULES, N_SIG, N_STATE_FUZZY, N_STATE_PID, OPT_CONTROLLER,
-    OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
+    OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
     OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PID_ANTI_WINDUP, OPT_PID_DERIVATIVE, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
     OPT_REVERSE_FACTOR, OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
     RES_PEAK_BACK, RES_PEAK_FRONT, RES_ROWS, RES_SAMPLES, RES_SAT_BACK, RES_SAT_FRONT, RES_SIZE,
     RES_T_END, SIG_DE_EPS, SIG_DE_PSI, SIG_DE_THETA, SIG_E_EPS, SIG_E_PSI, SIG_E_THETA, SIG_EPS,
-    SIG_EPS_D, SIG_FB, SIG_FB_DEMAND, SIG_FF, SIG_FF_DEMAND, SIG_PSI, SIG_PSI_D, SIG_T, SIG_THETA,
+    SIG_DEPS_MEAS, SIG_DPSI_MEAS, SIG_DTHETA_MEAS, SIG_EPS_D, SIG_EPS_MEAS, SIG_FB, SIG_FB_DEMAND, SIG_FF, SIG_FF_DEMAND, SIG_PSI, SIG_PSI_D, SIG_PSI_MEAS, SIG_T, SIG_THETA,
+    SIG_THETA_MEAS,
     SIG_THETA_D, SIG_U1, SIG_U1_APPLIED, SIG_U2, SIG_U2_APPLIED, SIG_V1, SIG_V2, Y_CTRL, Y_DEPS, Y_DPSI,
     Y_DTHETA, Y_EPS, Y_FILTER, Y_PSI, Y_THETA,
 )
@@ -150,6 +151,58 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
     sig[SIG_DE_EPS] = de_eps
     sig[SIG_DE_THETA] = de_theta
     sig[SIG_DE_PSI] = de_psi
+    sig[SIG_EPS_MEAS] = eps  # what the controller read: these y (measured ones, with sensing)
+    sig[SIG_THETA_MEAS] = theta
+    sig[SIG_PSI_MEAS] = psi
+    sig[SIG_DEPS_MEAS] = y[Y_DEPS]
+    sig[SIG_DTHETA_MEAS] = y[Y_DTHETA]
+    sig[SIG_DPSI_MEAS] = y[Y_DPSI]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def quantized(angle: float, quantum: float) -> float:
+    """An encoder's reading: the angle rounded to the nearest count (ties upward)."""
+    return math.floor(angle / quantum + 0.5) * quantum
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def measure(y: np.ndarray, ym: np.ndarray, rates: np.ndarray, opt: np.ndarray, n_state: int) -> None:
+    """The state as the sampled controller reads it (sensing, rate_estimate): ym = y with the
+    angles encoder-quantized and the rates a filtered derivative of the measured angles,
+    w (angle_m - x), x the filter's states in ``rates`` (updated by update_rate_filters)."""
+    for j in range(n_state):
+        ym[j] = y[j]
+    if opt[OPT_ENCODERS] > 0.5:
+        ym[Y_EPS] = quantized(y[Y_EPS], opt[OPT_Q_EPS])
+        ym[Y_THETA] = quantized(y[Y_THETA], opt[OPT_Q_THETA])
+        ym[Y_PSI] = quantized(y[Y_PSI], opt[OPT_Q_PSI])
+    if opt[OPT_RATE_FILTERED] > 0.5:
+        w = opt[OPT_RATE_BW]
+        ym[Y_DEPS] = w * (ym[Y_EPS] - rates[0])
+        ym[Y_DTHETA] = w * (ym[Y_THETA] - rates[1])
+        ym[Y_DPSI] = w * (ym[Y_PSI] - rates[2])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def true_errors(sig: np.ndarray, y: np.ndarray, ym: np.ndarray) -> None:
+    """The signals the cost and the record use, back on the true angles: each tracking error
+    less its measurement error, the angles the plant's (the controller's reading stays in the
+    *_measured signals)."""
+    sig[SIG_E_EPS] = sig[SIG_E_EPS] - (ym[Y_EPS] - y[Y_EPS])
+    sig[SIG_E_THETA] = sig[SIG_E_THETA] - (ym[Y_THETA] - y[Y_THETA])
+    sig[SIG_E_PSI] = sig[SIG_E_PSI] - (ym[Y_PSI] - y[Y_PSI])
+    sig[SIG_EPS] = y[Y_EPS]
+    sig[SIG_THETA] = y[Y_THETA]
+    sig[SIG_PSI] = y[Y_PSI]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def update_rate_filters(rates: np.ndarray, ym: np.ndarray, opt: np.ndarray, dt: float) -> None:
+    """One forward-Euler step of the rate filters, x += dt w (angle_m - x) (rate_estimate)."""
+    w = opt[OPT_RATE_BW]
+    rates[0] += dt * (w * (ym[Y_EPS] - rates[0]))
+    rates[1] += dt * (w * (ym[Y_THETA] - rates[1]))
+    rates[2] += dt * (w * (ym[Y_PSI] - rates[2]))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -228,11 +281,18 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
     diverged = False
     t_end = n * dt
     rows = 0
+    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5)
+    rates = np.zeros(3)  # the rate filters' states (from rest, as the rig's encoders are zeroed)
     for k in range(n + 1):
         t = k * dt
         # k1 holds the derivative at (t_k, y_k); for the sampled loop only its controller part
         # is used, and sig holds the signals the controller outputs at t_k
-        closed_loop_rhs(t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+        if sensing:  # the controller reads the measured state (ytmp: unused by the sampled loop)
+            measure(y, ytmp, rates, opt, n_state)
+            closed_loop_rhs(t, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+            true_errors(sig, y, ytmp)
+        else:
+            closed_loop_rhs(t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
         sum_sq += sig[SIG_E_EPS] ** 2 + sig[SIG_E_THETA] ** 2 + sig[SIG_E_PSI] ** 2
         samples += 1
         if record and (k % record_stride == 0 or k == n):
@@ -257,6 +317,8 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
                 apply_limits(y, opt)
             for j in range(Y_FILTER, n_state):
                 y[j] += dt * k1[j]
+            if sensing:
+                update_rate_filters(rates, ytmp, opt, dt)
         elif rk4:
             h = 0.5 * dt
             for j in range(n_state):

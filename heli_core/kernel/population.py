@@ -11,7 +11,8 @@ from numba import njit
 
 from .layouts import (
     C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
-    OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
+    OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA,
+    OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
     OPT_F_MIN, OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
     OPT_PITCH_RATE_FILTERED, OPT_RK4, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW,
     OPT_REVERSE_FACTOR, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, Y_CTRL, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS, Y_FILTER,
@@ -23,7 +24,7 @@ from .decoupling import floored_cos, pitch_reference_inline, thrust_sign, total_
 from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, pack_fuzzy_coef
 from .plant import accelerations_inline, plant_rk4, rotor_forces
 from .scenario import disturbance_torques, reference, step_disturbances
-from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost
+from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, quantized
 
 
 # --- the population, lane by lane ----------------------------------------------------------
@@ -300,19 +301,20 @@ def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np
     bad = np.zeros(lanes, dtype=np.bool_)
     row = np.arange(lanes)  # row of X in each lane (padding lanes: rows >= X.shape[0])
     out = np.empty(lanes)
-    _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out)
+    rates = np.zeros((3, lanes))  # the rate filters' states (rate_estimate), from rest
+    _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out, rates)
     return out[:rows].copy()
 
 
 @njit(cache=True, error_model="numpy")
 def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                 dist_start: np.ndarray, dist_mag: np.ndarray, state: np.ndarray, signals: np.ndarray,
-                work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray) -> None:
+                work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray, rates: np.ndarray) -> None:
     """fuzzy_costs_lanes's loop, on borrowed views of the arrays it allocated (see borrowed:
     here the dozens of row views a step takes would each cost an atomic reference count)."""
     coef, plant, eta, opt = borrowed(coef), borrowed(plant), borrowed(eta), borrowed(opt)
     dist_start, dist_mag, state, signals = borrowed(dist_start), borrowed(dist_mag), borrowed(state), borrowed(signals)
-    work, bad, row, out = borrowed(work), borrowed(bad), borrowed(row), borrowed(out)
+    work, bad, row, out, rates = borrowed(work), borrowed(bad), borrowed(row), borrowed(out), borrowed(rates)
     y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
     sig, scratch_sig = signals[0], signals[1]
     phi = work[W_PHI:W_SUMS]
@@ -325,12 +327,21 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     t_final = n_steps * dt
     weight = opt[OPT_EFFORT_WEIGHT]
     n = rows  # live lanes: 0..n-1
+    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5)
     for k in range(n_steps + 1):
         width = _padded(n)  # lanes computed: the live ones and up to LANE_MULTIPLE - 1 more
         t = k * dt
-        _rhs_lanes(width, t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
         sum_sq, iacs = sums[0], sums[1]
         e_eps, e_theta, e_psi = sig[L_E_EPS], sig[L_E_THETA], sig[L_E_PSI]
+        if sensing:  # the controller reads the measured state (ytmp: unused by the sampled loop)
+            _measure_lanes(width, y, ytmp, rates, opt)
+            _rhs_lanes(width, t, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+            for j in range(width):  # the cost's errors on the true angles (loop.true_errors)
+                e_eps[j] = e_eps[j] - (ytmp[Y_EPS, j] - y[Y_EPS, j])
+                e_theta[j] = e_theta[j] - (ytmp[Y_THETA, j] - y[Y_THETA, j])
+                e_psi[j] = e_psi[j] - (ytmp[Y_PSI, j] - y[Y_PSI, j])
+        else:
+            _rhs_lanes(width, t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
         for j in range(width):
             sum_sq[j] += e_eps[j] ** 2 + e_theta[j] ** 2 + e_psi[j] ** 2
         if k == n_steps:
@@ -346,6 +357,11 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
             for r in range(Y_FILTER, N_STATE_FUZZY):  # lanes innermost: contiguous, vectorized
                 for j in range(width):
                     y[r, j] += dt * k1[r, j]
+            if sensing:  # loop.update_rate_filters, lane by lane
+                w = opt[OPT_RATE_BW]
+                for a_row, f in ((Y_EPS, 0), (Y_THETA, 1), (Y_PSI, 2)):
+                    for j in range(width):
+                        rates[f, j] += dt * (w * (ytmp[a_row, j] - rates[f, j]))
         else:
             h = 0.5 * dt
             _stage(width, ytmp, y, h, k1)
@@ -370,6 +386,7 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
                         _swap_columns(y, j, n)
                         _swap_columns(coef, j, n)
                         _swap_columns(sums, j, n)
+                        _swap_columns(rates, j, n)
                         bad[j] = bad[n]
                         moved = row[j]
                         row[j] = row[n]
@@ -381,6 +398,24 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     for j in range(n):
         rmse = math.sqrt(sums[0, j] / (n_steps + 1))
         out[row[j]] = rmse + weight * sums[1, j] / t_final if weight > 0.0 else rmse
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _measure_lanes(n: int, y: np.ndarray, ym: np.ndarray, rates: np.ndarray, opt: np.ndarray) -> None:
+    """loop.measure for every lane: ym = y with the angles encoder-quantized and the rates
+    filtered derivatives of the measured angles."""
+    for r in range(N_STATE_FUZZY):
+        for j in range(n):
+            ym[r, j] = y[r, j]
+    if opt[OPT_ENCODERS] > 0.5:
+        for a_row, q in ((Y_EPS, opt[OPT_Q_EPS]), (Y_THETA, opt[OPT_Q_THETA]), (Y_PSI, opt[OPT_Q_PSI])):
+            for j in range(n):
+                ym[a_row, j] = quantized(y[a_row, j], q)
+    if opt[OPT_RATE_FILTERED] > 0.5:
+        w = opt[OPT_RATE_BW]
+        for a_row, r_row, f in ((Y_EPS, Y_DEPS, 0), (Y_THETA, Y_DTHETA, 1), (Y_PSI, Y_DPSI, 2)):
+            for j in range(n):
+                ym[r_row, j] = w * (ym[a_row, j] - rates[f, j])
 
 
 @njit(cache=True, error_model="numpy", inline="always")

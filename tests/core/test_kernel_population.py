@@ -48,6 +48,8 @@ CASES = [
     ("rig", "disturbance", {"t_final": 6.0, "rotor_thrust_min": 0.0, "rotor_allocation": "collective_first"}),
     ("paper", "nominal", {"rotor_limits": True, "rotor_thrust_min": -1.0, "reverse_thrust_factor": 0.5,
                           "rotor_allocation": "collective_first"}),
+    ("rig", "nominal", {"sensing": "encoders", "rate_estimate": "filtered_derivative"}),
+    ("rig", "disturbance", {"t_final": 6.0, "sensing": "encoders", "encoder_counts_pitch": 512}),
 ]
 
 
