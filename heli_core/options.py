@@ -75,6 +75,7 @@ OPTION_LABELS: dict[str, str] = {
     "rotor_thrust_max": "Rotor thrust maximum",
     "rotor_allocation": "Rotor allocation under saturation",
     "reverse_thrust_factor": "Reverse thrust factor",
+    "motor_time_constant": "Motor time constant",
     "pid_derivative": "PID derivative of",
     "pid_anti_windup": "PID anti-windup",
     "sensing": "Angle sensing",
@@ -156,6 +157,10 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
                "(thrust K_f V for V >= 0, r K_f V below; 1: Quanser's linear model). With rotor_limits, "
                "after the allocation; the controller does not know it.", "eq. 1 (actuators)",
                low=0.0, high=1.0),
+    OptionSpec("motor_time_constant", "float", 0.0,
+               "[s] first-order lag of each rotor's force behind its command (motor and propeller), "
+               "dF/dt = (F_command - F) / tau, integrated exactly over each plant step; 0: none. Needs a "
+               "sampled controller.", "eq. 1 (actuators, rig v2)", low=0.0, high=1.0),
     OptionSpec("pid_derivative", "choice", "error",
                "The PID's derivative term: of the error (de/dt, the references' rates included), or of "
                "the measurement alone (d(angle)/dt): a reference that moves fast, like the decoupling's "
@@ -234,6 +239,7 @@ class ModelOptions:
     rotor_thrust_max: float = RIG_ROTOR_THRUST_MAX
     rotor_allocation: str = "per_rotor"
     reverse_thrust_factor: float = 1.0
+    motor_time_constant: float = 0.0
     pid_derivative: str = "error"
     pid_anti_windup: str = "none"
     sensing: str = "exact"
@@ -256,6 +262,8 @@ class ModelOptions:
         for name in ("sensing", "rate_estimate"):
             if getattr(self, name) != "exact" and not self.sampled:
                 raise OptionError(name, f"{getattr(self, name)} needs a sampled controller (controller_rate_hz > 0)")
+        if self.motor_time_constant > 0.0 and not self.sampled:
+            raise OptionError("motor_time_constant", "a motor lag needs a sampled controller (controller_rate_hz > 0)")
         if self.rate_estimate != "exact" and self.rate_filter_bandwidth * self.step >= 2.0:
             raise OptionError("rate_filter_bandwidth", f"w x sample period must be below 2 (a stable forward-Euler "
                                                        f"filter), got {self.rate_filter_bandwidth * self.step:g}")

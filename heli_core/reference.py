@@ -278,8 +278,10 @@ def reference_simulate_sampled(params, scenario: str | Scenario = "nominal", opt
     n, ts = options.n_steps, options.step
     y = np.zeros(loop.n_state)
     names = ("eps", "theta", "psi", "e_eps", "e_theta", "e_psi", "v1", "v2", "u1", "u2", "F_f", "F_b")
-    series = {k: np.empty(n + 1) for k in names + ("eps_measured", "theta_measured", "psi_measured")}
+    series = {k: np.empty(n + 1) for k in names + ("eps_measured", "theta_measured", "psi_measured", "F_f_rotor",
+                                                   "F_b_rotor")}
     rates = np.zeros(3)  # the rate filters' states (rate_estimate = filtered_derivative)
+    tau, forces = options.motor_time_constant, np.zeros(2)  # the rotors' lagged forces, from rest
     counts = (options.encoder_counts_elevation, options.encoder_counts_pitch, options.encoder_counts_travel)
     w = options.rate_filter_bandwidth
     for k in range(n + 1):
@@ -296,15 +298,28 @@ def reference_simulate_sampled(params, scenario: str | Scenario = "nominal", opt
             sig[f"{name}_measured"] = ym[angle]
             sig[f"e_{name}"] = sig[f"e_{name}"] - (ym[angle] - y[angle])
             sig[name] = y[angle]
+        sig["F_f_rotor"], sig["F_b_rotor"] = (forces if tau > 0.0 else (sig["F_f"], sig["F_b"]))
         for name in series:
             series[name][k] = sig[name]
         if k == n:
             break
         u1, u2 = sig["u1_applied"], sig["u2_applied"]
         mid = t + 0.5 * ts
-        sol = solve_ivp(lambda tt, yy: loop.plant_derivative(tt, yy, u1, u2, mid), (t, t + ts), y[:6],
-                        method="DOP853", rtol=rtol, atol=atol)
-        y = np.concatenate([sol.y[:, -1], y[6:] + ts * dy[6:]])
+        if tau > 0.0:  # the propellers' forces lag the commands: two more states
+            command = np.array([0.5 * (u1 + u2), 0.5 * (u1 - u2)])
+
+            def lagged(tt, yy):
+                f_front, f_back = yy[6], yy[7]
+                plant = loop.plant_derivative(tt, yy[:6], f_front + f_back, f_front - f_back, mid)
+                return np.concatenate([plant, (command - yy[6:8]) / tau])
+
+            sol = solve_ivp(lagged, (t, t + ts), np.concatenate([y[:6], forces]), method="DOP853", rtol=rtol,
+                            atol=atol)
+            forces = sol.y[6:8, -1]
+        else:
+            sol = solve_ivp(lambda tt, yy: loop.plant_derivative(tt, yy, u1, u2, mid), (t, t + ts), y[:6],
+                            method="DOP853", rtol=rtol, atol=atol)
+        y = np.concatenate([sol.y[:6, -1], y[6:] + ts * dy[6:]])
         rates = rates + ts * (w * (ym[[0, 2, 4]] - rates))
     rmse = float(np.sqrt(np.mean(series["e_eps"] ** 2 + series["e_theta"] ** 2 + series["e_psi"] ** 2)))
     effort = np.abs(series["v1"]) + np.abs(series["v2"]) + np.abs(series["u2"])

@@ -45,6 +45,8 @@ SERIES_LABELS: dict[str, str] = {
     "deps_measured": "roll rate as the controller reads it [rad/s]",
     "dtheta_measured": "pitch rate as the controller reads it [rad/s]",
     "dpsi_measured": "yaw rate as the controller reads it [rad/s]",
+    "F_f_rotor": "front rotor thrust the propeller gives (after the motor lag) [N]",
+    "F_b_rotor": "back rotor thrust the propeller gives (after the motor lag) [N]",
 }
 
 
@@ -97,6 +99,11 @@ def pack(scenario: str | Scenario = "nominal", options: ModelOptions | None = No
     opt[K.OPT_Q_PSI] = 2.0 * math.pi / options.encoder_counts_travel
     opt[K.OPT_RATE_FILTERED] = 1.0 if options.rate_estimate == "filtered_derivative" else 0.0
     opt[K.OPT_RATE_BW] = options.rate_filter_bandwidth
+    if options.motor_time_constant > 0.0:
+        h = options.step / max(1, options.plant_substeps)  # the sampled loop's plant step
+        opt[K.OPT_MOTOR_LAG] = 1.0
+        opt[K.OPT_LAG_HALF] = math.exp(-0.5 * h / options.motor_time_constant)
+        opt[K.OPT_LAG_FULL] = math.exp(-h / options.motor_time_constant)
     opt[K.OPT_SAMPLED] = 1.0 if options.sampled else 0.0
     opt[K.OPT_SUBSTEPS] = options.plant_substeps
     opt[K.OPT_REF_AMP_ROLL] = options.reference_amplitude_roll

@@ -50,7 +50,10 @@ OPT_Q_THETA = 30
 OPT_Q_PSI = 31
 OPT_RATE_FILTERED = 32  # 1 rates from a filtered derivative of the measured angles (rate_estimate)
 OPT_RATE_BW = 33  # [rad/s] that filter's bandwidth
-OPT_SIZE = 34
+OPT_MOTOR_LAG = 34  # 1 the rotors' forces follow their commands with a first-order lag (motor_time_constant > 0)
+OPT_LAG_HALF = 35  # exp(-h / 2 tau), exp(-h / tau) for the plant step h (simulate.pack)
+OPT_LAG_FULL = 36
+OPT_SIZE = 37
 
 CONTROLLER_FUZZY = 0
 CONTROLLER_PID = 1
@@ -79,12 +82,14 @@ SIGNAL_NAMES = (
     "e_eps", "e_theta", "e_psi", "v1", "v2", "u1", "u2", "de_eps", "de_theta", "de_psi",
     "F_f_demand", "F_b_demand", "F_f", "F_b", "u1_applied", "u2_applied",
     "eps_measured", "theta_measured", "psi_measured", "deps_measured", "dtheta_measured", "dpsi_measured",
+    "F_f_rotor", "F_b_rotor",
 )
 N_SIG = len(SIGNAL_NAMES)
 (SIG_T, SIG_EPS, SIG_THETA, SIG_PSI, SIG_EPS_D, SIG_THETA_D, SIG_PSI_D, SIG_E_EPS, SIG_E_THETA,
  SIG_E_PSI, SIG_V1, SIG_V2, SIG_U1, SIG_U2, SIG_DE_EPS, SIG_DE_THETA, SIG_DE_PSI,
  SIG_FF_DEMAND, SIG_FB_DEMAND, SIG_FF, SIG_FB, SIG_U1_APPLIED, SIG_U2_APPLIED,
- SIG_EPS_MEAS, SIG_THETA_MEAS, SIG_PSI_MEAS, SIG_DEPS_MEAS, SIG_DTHETA_MEAS, SIG_DPSI_MEAS) = range(N_SIG)
+ SIG_EPS_MEAS, SIG_THETA_MEAS, SIG_PSI_MEAS, SIG_DEPS_MEAS, SIG_DTHETA_MEAS, SIG_DPSI_MEAS,
+ SIG_FF_ROTOR, SIG_FB_ROTOR) = range(N_SIG)
 
 # --- result layout (run_closed_loop) -------------------------------------------------------
 (RES_COST, RES_IACS, RES_SAMPLES, RES_DIVERGED, RES_T_END, RES_ROWS, RES_SAT_FRONT, RES_SAT_BACK,

@@ -13,11 +13,11 @@ from numba import njit, prange
 from .layouts import (
     C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, N_RULES, N_SIG, N_STATE_FUZZY, N_STATE_PID, OPT_CONTROLLER,
     OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
-    OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PID_ANTI_WINDUP, OPT_PID_DERIVATIVE, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
+    OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_MOTOR_LAG, OPT_N_STEPS, OPT_PID_ANTI_WINDUP, OPT_PID_DERIVATIVE, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
     OPT_REVERSE_FACTOR, OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
     RES_PEAK_BACK, RES_PEAK_FRONT, RES_ROWS, RES_SAMPLES, RES_SAT_BACK, RES_SAT_FRONT, RES_SIZE,
     RES_T_END, SIG_DE_EPS, SIG_DE_PSI, SIG_DE_THETA, SIG_E_EPS, SIG_E_PSI, SIG_E_THETA, SIG_EPS,
-    SIG_DEPS_MEAS, SIG_DPSI_MEAS, SIG_DTHETA_MEAS, SIG_EPS_D, SIG_EPS_MEAS, SIG_FB, SIG_FB_DEMAND, SIG_FF, SIG_FF_DEMAND, SIG_PSI, SIG_PSI_D, SIG_PSI_MEAS, SIG_T, SIG_THETA,
+    SIG_DEPS_MEAS, SIG_DPSI_MEAS, SIG_DTHETA_MEAS, SIG_EPS_D, SIG_EPS_MEAS, SIG_FB, SIG_FB_DEMAND, SIG_FB_ROTOR, SIG_FF, SIG_FF_DEMAND, SIG_FF_ROTOR, SIG_PSI, SIG_PSI_D, SIG_PSI_MEAS, SIG_T, SIG_THETA,
     SIG_THETA_MEAS,
     SIG_THETA_D, SIG_U1, SIG_U1_APPLIED, SIG_U2, SIG_U2_APPLIED, SIG_V1, SIG_V2, Y_CTRL, Y_DEPS, Y_DPSI,
     Y_DTHETA, Y_EPS, Y_FILTER, Y_PSI, Y_THETA,
@@ -27,7 +27,7 @@ from .mathfn import cos_call
 from .decoupling import floored_cos, pitch_reference, thrust_sign, total_thrust
 from .pid import pid_hold_saturated, pid_output
 from .fuzzy import fuzzy_axis, pack_fuzzy_coef
-from .plant import apply_limits, plant_accelerations, plant_rk4_step, rotor_forces
+from .plant import apply_limits, plant_accelerations, plant_rk4_lagged_step, plant_rk4_step, rotor_forces
 from .scenario import reference, step_disturbances
 
 
@@ -118,6 +118,8 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
         u2_applied = u2
     sig[SIG_FF] = f_front
     sig[SIG_FB] = f_back
+    sig[SIG_FF_ROTOR] = f_front  # the propellers' forces: these, unless the sampled loop lags them
+    sig[SIG_FB_ROTOR] = f_back
     sig[SIG_U1_APPLIED] = u1_applied
     sig[SIG_U2_APPLIED] = u2_applied
     if not fuzzy and opt[OPT_PID_ANTI_WINDUP] > 0.5:
@@ -283,6 +285,8 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
     rows = 0
     sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5)
     rates = np.zeros(3)  # the rate filters' states (from rest, as the rig's encoders are zeroed)
+    lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
+    forces = np.zeros(2)  # the rotors' lagged forces (motor_time_constant): from rest, 0 N
     for k in range(n + 1):
         t = k * dt
         # k1 holds the derivative at (t_k, y_k); for the sampled loop only its controller part
@@ -293,6 +297,9 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
             true_errors(sig, y, ytmp)
         else:
             closed_loop_rhs(t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+        if lagged:
+            sig[SIG_FF_ROTOR] = forces[0]
+            sig[SIG_FB_ROTOR] = forces[1]
         sum_sq += sig[SIG_E_EPS] ** 2 + sig[SIG_E_THETA] ** 2 + sig[SIG_E_PSI] ** 2
         samples += 1
         if record and (k % record_stride == 0 or k == n):
@@ -312,9 +319,16 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
             u1 = sig[SIG_U1_APPLIED]
             u2 = sig[SIG_U2_APPLIED]
             h = dt / substeps
-            for m in range(substeps):
-                plant_rk4_step(y, t + m * h, h, u1, u2, plant, opt, dist_start, dist_mag)
-                apply_limits(y, opt)
+            if lagged:  # the propellers follow the commanded forces (those u1, u2 are made of)
+                c_front = 0.5 * (u1 + u2)
+                c_back = 0.5 * (u1 - u2)
+                for m in range(substeps):
+                    plant_rk4_lagged_step(y, forces, t + m * h, h, c_front, c_back, plant, opt, dist_start, dist_mag)
+                    apply_limits(y, opt)
+            else:
+                for m in range(substeps):
+                    plant_rk4_step(y, t + m * h, h, u1, u2, plant, opt, dist_start, dist_mag)
+                    apply_limits(y, opt)
             for j in range(Y_FILTER, n_state):
                 y[j] += dt * k1[j]
             if sensing:

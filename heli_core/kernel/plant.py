@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from .layouts import (
+    OPT_LAG_FULL, OPT_LAG_HALF,
     OPT_PITCH_LIMIT, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS,
     Y_PSI, Y_THETA,
 )
@@ -82,18 +83,56 @@ def plant_rk4(e0: float, de0: float, th0: float, dth0: float, p0: float, dp0: fl
                u2: float, plant: np.ndarray, tr: float, tp: float, ty: float) -> tuple[float, float, float, float, float, float]:
     """The RK4 step of plant_rk4_step on scalars (the plant's six states stay in registers),
     for the scalar loop and, lane by lane, the population's (_plant_rk4_lanes)."""
+    return _rk4_inputs(e0, de0, th0, dth0, p0, dp0, h, u1, u2, u1, u2, u1, u2, plant, tr, tp, ty)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rk4_inputs(e0: float, de0: float, th0: float, dth0: float, p0: float, dp0: float, h: float, u1a: float,
+                u2a: float, u1b: float, u2b: float, u1c: float, u2c: float, plant: np.ndarray, tr: float, tp: float,
+                ty: float) -> tuple[float, float, float, float, float, float]:
+    """Classical RK4 of eq. 1 over h with the inputs at the step's start (a), middle (b) and end (c)."""
     hh = 0.5 * h
-    a1e, a1t, a1p = accelerations_inline(e0, th0, u1, u2, plant, tr, tp, ty)
+    a1e, a1t, a1p = accelerations_inline(e0, th0, u1a, u2a, plant, tr, tp, ty)
     e2, th2, de2, dth2, dp2 = e0 + hh * de0, th0 + hh * dth0, de0 + hh * a1e, dth0 + hh * a1t, dp0 + hh * a1p
-    a2e, a2t, a2p = accelerations_inline(e2, th2, u1, u2, plant, tr, tp, ty)
+    a2e, a2t, a2p = accelerations_inline(e2, th2, u1b, u2b, plant, tr, tp, ty)
     e3, th3, de3, dth3, dp3 = e0 + hh * de2, th0 + hh * dth2, de0 + hh * a2e, dth0 + hh * a2t, dp0 + hh * a2p
-    a3e, a3t, a3p = accelerations_inline(e3, th3, u1, u2, plant, tr, tp, ty)
+    a3e, a3t, a3p = accelerations_inline(e3, th3, u1b, u2b, plant, tr, tp, ty)
     e4, th4, de4, dth4, dp4 = e0 + h * de3, th0 + h * dth3, de0 + h * a3e, dth0 + h * a3t, dp0 + h * a3p
-    a4e, a4t, a4p = accelerations_inline(e4, th4, u1, u2, plant, tr, tp, ty)
+    a4e, a4t, a4p = accelerations_inline(e4, th4, u1c, u2c, plant, tr, tp, ty)
     w = h / 6.0
     return (e0 + w * (de0 + 2.0 * de2 + 2.0 * de3 + de4), de0 + w * (a1e + 2.0 * a2e + 2.0 * a3e + a4e),
             th0 + w * (dth0 + 2.0 * dth2 + 2.0 * dth3 + dth4), dth0 + w * (a1t + 2.0 * a2t + 2.0 * a3t + a4t),
             p0 + w * (dp0 + 2.0 * dp2 + 2.0 * dp3 + dp4), dp0 + w * (a1p + 2.0 * a2p + 2.0 * a3p + a4p))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def plant_rk4_lagged(e0: float, de0: float, th0: float, dth0: float, p0: float, dp0: float, h: float,
+                     f_front: float, f_back: float, c_front: float, c_back: float, lag_half: float, lag_full: float,
+                     plant: np.ndarray, tr: float, tp: float,
+                     ty: float) -> tuple[float, float, float, float, float, float, float, float]:
+    """plant_rk4 with the rotors' forces lagging their commands c (motor_time_constant tau): over
+    the step F(s) = c + (F0 - c) exp(-s / tau) exactly, so the RK4 stages take the inputs at s = 0,
+    h / 2, h (lag_half, lag_full = exp(-h / 2 tau), exp(-h / tau)). Returns the plant's six states
+    and the two forces at the step's end."""
+    hf_front = c_front + (f_front - c_front) * lag_half
+    hf_back = c_back + (f_back - c_back) * lag_half
+    ef_front = c_front + (f_front - c_front) * lag_full
+    ef_back = c_back + (f_back - c_back) * lag_full
+    e, de, th, dth, p, dp = _rk4_inputs(e0, de0, th0, dth0, p0, dp0, h, f_front + f_back, f_front - f_back,
+                                        hf_front + hf_back, hf_front - hf_back, ef_front + ef_back,
+                                        ef_front - ef_back, plant, tr, tp, ty)
+    return e, de, th, dth, p, dp, ef_front, ef_back
+
+
+@njit(cache=True, error_model="numpy")
+def plant_rk4_lagged_step(y: np.ndarray, forces: np.ndarray, t: float, h: float, c_front: float, c_back: float,
+                          plant: np.ndarray, opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray) -> None:
+    """plant_rk4_step with the motor lag: y's plant states and ``forces`` (the rotors' lagged
+    forces) one step on, toward the commands c_front, c_back."""
+    tr, tp, ty = disturbance_torques(t + 0.5 * h, opt, dist_start, dist_mag)
+    (y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI], forces[0], forces[1]) = plant_rk4_lagged(
+        y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI], h, forces[0], forces[1], c_front, c_back,
+        opt[OPT_LAG_HALF], opt[OPT_LAG_FULL], plant, tr, tp, ty)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -12,7 +12,7 @@ from numba import njit
 from .layouts import (
     C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
     OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA,
-    OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
+    OPT_LAG_FULL, OPT_LAG_HALF, OPT_MOTOR_LAG, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
     OPT_F_MIN, OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
     OPT_PITCH_RATE_FILTERED, OPT_RK4, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW,
     OPT_REVERSE_FACTOR, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, Y_CTRL, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS, Y_FILTER,
@@ -22,7 +22,7 @@ from .views import borrowed
 from .mathfn import cos_poly, exp_poly
 from .decoupling import floored_cos, pitch_reference_inline, thrust_sign, total_thrust
 from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, pack_fuzzy_coef
-from .plant import accelerations_inline, plant_rk4, rotor_forces
+from .plant import accelerations_inline, plant_rk4, plant_rk4_lagged, rotor_forces
 from .scenario import disturbance_torques, reference, step_disturbances
 from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, quantized
 
@@ -230,6 +230,23 @@ def _plant_rk4_lanes(n: int, y: np.ndarray, t: float, h: float, u1: np.ndarray, 
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _plant_rk4_lagged_lanes(n: int, y: np.ndarray, forces: np.ndarray, t: float, h: float, u1: np.ndarray,
+                            u2: np.ndarray, plant: np.ndarray, opt: np.ndarray, dist_start: np.ndarray,
+                            dist_mag: np.ndarray) -> None:
+    """plant_rk4_lagged_step for every lane: the commands are the applied u1, u2's forces."""
+    torque_roll, torque_pitch, torque_yaw = disturbance_torques(t + 0.5 * h, opt, dist_start, dist_mag)
+    eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
+    f_front, f_back = forces[0], forces[1]
+    lag_half, lag_full = opt[OPT_LAG_HALF], opt[OPT_LAG_FULL]
+    for j in range(n):
+        c_front = 0.5 * (u1[j] + u2[j])
+        c_back = 0.5 * (u1[j] - u2[j])
+        (eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], f_front[j], f_back[j]) = plant_rk4_lagged(
+            eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, f_front[j], f_back[j], c_front, c_back,
+            lag_half, lag_full, plant, torque_roll, torque_pitch, torque_yaw)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _limits_lanes(n: int, y: np.ndarray, opt: np.ndarray) -> None:
     """apply_limits for every lane, as selects."""
     lim = opt[OPT_PITCH_LIMIT]
@@ -302,19 +319,23 @@ def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np
     row = np.arange(lanes)  # row of X in each lane (padding lanes: rows >= X.shape[0])
     out = np.empty(lanes)
     rates = np.zeros((3, lanes))  # the rate filters' states (rate_estimate), from rest
-    _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out, rates)
+    forces = np.zeros((2, lanes))  # the rotors' lagged forces (motor_time_constant), from rest
+    _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out, rates,
+                forces)
     return out[:rows].copy()
 
 
 @njit(cache=True, error_model="numpy")
 def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                 dist_start: np.ndarray, dist_mag: np.ndarray, state: np.ndarray, signals: np.ndarray,
-                work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray, rates: np.ndarray) -> None:
+                work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray, rates: np.ndarray,
+                forces: np.ndarray) -> None:
     """fuzzy_costs_lanes's loop, on borrowed views of the arrays it allocated (see borrowed:
     here the dozens of row views a step takes would each cost an atomic reference count)."""
     coef, plant, eta, opt = borrowed(coef), borrowed(plant), borrowed(eta), borrowed(opt)
     dist_start, dist_mag, state, signals = borrowed(dist_start), borrowed(dist_mag), borrowed(state), borrowed(signals)
     work, bad, row, out, rates = borrowed(work), borrowed(bad), borrowed(row), borrowed(out), borrowed(rates)
+    forces = borrowed(forces)
     y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
     sig, scratch_sig = signals[0], signals[1]
     phi = work[W_PHI:W_SUMS]
@@ -328,6 +349,7 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     weight = opt[OPT_EFFORT_WEIGHT]
     n = rows  # live lanes: 0..n-1
     sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5)
+    lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
     for k in range(n_steps + 1):
         width = _padded(n)  # lanes computed: the live ones and up to LANE_MULTIPLE - 1 more
         t = k * dt
@@ -352,7 +374,12 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
         if sampled:
             h = dt / substeps
             for m in range(substeps):
-                _plant_rk4_lanes(width, y, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt, dist_start, dist_mag)
+                if lagged:
+                    _plant_rk4_lagged_lanes(width, y, forces, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt,
+                                            dist_start, dist_mag)
+                else:
+                    _plant_rk4_lanes(width, y, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt, dist_start,
+                                     dist_mag)
                 _limits_lanes(width, y, opt)
             for r in range(Y_FILTER, N_STATE_FUZZY):  # lanes innermost: contiguous, vectorized
                 for j in range(width):
@@ -387,6 +414,7 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
                         _swap_columns(coef, j, n)
                         _swap_columns(sums, j, n)
                         _swap_columns(rates, j, n)
+                        _swap_columns(forces, j, n)
                         bad[j] = bad[n]
                         moved = row[j]
                         row[j] = row[n]

@@ -50,6 +50,7 @@ CASES = [
                           "rotor_allocation": "collective_first"}),
     ("rig", "nominal", {"sensing": "encoders", "rate_estimate": "filtered_derivative"}),
     ("rig", "disturbance", {"t_final": 6.0, "sensing": "encoders", "encoder_counts_pitch": 512}),
+    ("rig", "nominal", {"motor_time_constant": 0.03, "plant_substeps": 2}),
 ]
 
 
