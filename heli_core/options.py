@@ -75,6 +75,8 @@ OPTION_LABELS: dict[str, str] = {
     "rotor_thrust_max": "Rotor thrust maximum",
     "rotor_allocation": "Rotor allocation under saturation",
     "reverse_thrust_factor": "Reverse thrust factor",
+    "rotor_gain_front": "Front rotor gain",
+    "rotor_gain_back": "Back rotor gain",
     "motor_time_constant": "Motor time constant",
     "pid_derivative": "PID derivative of",
     "pid_anti_windup": "PID anti-windup",
@@ -157,6 +159,11 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
                "(thrust K_f V for V >= 0, r K_f V below; 1: Quanser's linear model). With rotor_limits, "
                "after the allocation; the controller does not know it.", "eq. 1 (actuators)",
                low=0.0, high=1.0),
+    *(OptionSpec(f"rotor_gain_{rotor}", "float", 1.0,
+                 f"The {rotor} propeller gives this multiple of the force the linear model K_f V promises (K_f "
+                 f"differs from rotor to rotor; 1: the nominal 0.1188 N/V). With rotor_limits, after the "
+                 f"allocation and the reverse factor; the controller does not know it.", "eq. 1 (actuators)",
+                 low=0.5, high=1.5) for rotor in ("front", "back")),
     OptionSpec("motor_time_constant", "float", 0.0,
                "[s] first-order lag of each rotor's force behind its command (motor and propeller), "
                "dF/dt = (F_command - F) / tau, integrated exactly over each plant step; 0: none. Needs a "
@@ -239,6 +246,8 @@ class ModelOptions:
     rotor_thrust_max: float = RIG_ROTOR_THRUST_MAX
     rotor_allocation: str = "per_rotor"
     reverse_thrust_factor: float = 1.0
+    rotor_gain_front: float = 1.0
+    rotor_gain_back: float = 1.0
     motor_time_constant: float = 0.0
     pid_derivative: str = "error"
     pid_anti_windup: str = "none"

@@ -76,7 +76,8 @@ class ReferenceLoop:
             f_front, f_back = 0.5 * (u1 + u2), 0.5 * (u1 - u2)
         f_front, f_back = min(max(f_front, low), high), min(max(f_back, low), high)
         r = self.options.reverse_thrust_factor
-        return (f_front if f_front >= 0 else r * f_front), (f_back if f_back >= 0 else r * f_back)
+        f_front, f_back = (f_front if f_front >= 0 else r * f_front), (f_back if f_back >= 0 else r * f_back)
+        return self.options.rotor_gain_front * f_front, self.options.rotor_gain_back * f_back
 
     def plant_derivative(self, t: float, y: np.ndarray, u1: float, u2: float,
                          torque_time: float | None = None) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""`helitune simulate` and `helitune campaign`: heli_core's commands.
+"""`helitune simulate`, `helitune robustness` and `helitune campaign`: heli_core's commands.
 
 ``add_core_commands`` registers them on an argparse subparsers object; backend/cli.py adds
 ``serve`` and is the console entry point. Bad input exits with code 2 and a message that
@@ -12,6 +12,8 @@ import math
 import sys
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..decision import DEFAULT_PRESET, PRESETS, vector_from_dict
 from ..options import DEFAULT_PROFILE, PROFILES, options_for_profile
@@ -77,19 +79,9 @@ def check_html_target(path: str) -> Path:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    controller = "fuzzy"
     if args.html:
         check_html_target(args.html)
-    if args.params:
-        params: Any = load_params_file(args.params)
-    else:
-        params = args.preset
-        if args.preset not in all_preset_names():
-            raise CliInputError(f"preset: unknown preset {args.preset!r}; valid: {', '.join(all_preset_names())}")
-        if args.preset in PID_PRESETS:
-            controller = "pid"
-    if args.profile is None:  # a preset runs on the profile it was tuned for unless told otherwise
-        args.profile = DEFAULT_PROFILE if args.params else preset_profile(args.preset)
+    params, controller = resolve_source(args)
     options = options_for_profile(args.profile, parse_option_pairs(args.option))
     if args.compare_pid and controller == "pid":
         print(f"note: --compare-pid ignored: {args.preset} is itself a PID preset", file=sys.stderr)
@@ -116,6 +108,57 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def resolve_source(args: argparse.Namespace) -> tuple[Any, str]:
+    """(params, controller) of --preset / --params; --profile defaults to the preset's own."""
+    if args.params:
+        params: Any = load_params_file(args.params)
+        controller = "fuzzy"
+    else:
+        if args.preset not in all_preset_names():
+            raise CliInputError(f"preset: unknown preset {args.preset!r}; valid: {', '.join(all_preset_names())}")
+        params, controller = args.preset, "pid" if args.preset in PID_PRESETS else "fuzzy"
+    if args.profile is None:  # a preset runs on the profile it was tuned for unless told otherwise
+        args.profile = DEFAULT_PROFILE if args.params else preset_profile(args.preset)
+    return params, controller
+
+
+def progress_bar(done: int, total: int, width: int = 30) -> None:
+    """A bar on stderr, redrawn in place."""
+    filled = round(width * done / total)
+    print(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total}", end="\n" if done == total else "",
+          file=sys.stderr, flush=True)
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from ..robustness import robustness_sweep
+
+    if args.json:
+        check_html_target(args.json)
+    params, controller = resolve_source(args)
+    options = options_for_profile(args.profile, parse_option_pairs(args.option))
+    sweep = robustness_sweep(params, options, draws=args.draws, seed=args.seed, scenario=args.scenario,
+                             controller=controller, progress=None if args.quiet else progress_bar)
+    bounded = [d for d in sweep.draws if d.bounded]
+    print(f"{args.params or args.preset} on {args.profile}, scenario {args.scenario}, {len(sweep.draws)} draws "
+          f"(seed {args.seed}): bounded {len(bounded)}/{len(sweep.draws)} ({100 * sweep.bounded_fraction:.1f} %)")
+    if bounded:
+        q = sweep.quantiles
+        variation = np.median([d.force_variation for d in bounded])
+        print(f"RMSE of the bounded draws: p10 {q['p10']:.4f}, median {q['p50']:.4f}, p90 {q['p90']:.4f}; "
+              f"median force variation {variation:.1f} N/s; most saturated "
+              f"{100 * max(d.saturated for d in bounded):.1f} % of the samples")
+    for d in [d for d in sweep.draws if not d.bounded][:5]:
+        print(f"diverged: draw {d.index} (mass x{d.mass_scale:.3f}, K_f x{d.rotor_gain_front:.3f} / "
+              f"x{d.rotor_gain_back:.3f}, reverse {d.reverse_thrust_factor:.2f}, lag "
+              f"{1e3 * d.motor_time_constant:.0f} ms, encoders {'on' if d.encoders else 'off'})")
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps(sweep.to_dict(), indent=1, allow_nan=False) + "\n")
+        print(f"draws written to {args.json}")
+    return 0
+
+
 def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
     """Register `simulate` and `campaign` (each sets func=callable(args) -> int)."""
     sim = subparsers.add_parser("simulate", help="simulate one controller and print RMSE and IACS",
@@ -139,6 +182,23 @@ def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
                      help="overlay the PID preset of the profile in --html (ignored, with a note, for a PID "
                           "preset or without --html)")
     sim.set_defaults(func=cmd_simulate)
+    rob = subparsers.add_parser("robustness", help="one controller on many draws of the rig's uncertain parts",
+                                description="Draw the body's mass (x0.9..1.1), each propeller's K_f (x0.9..1.1), "
+                                            "the reverse-thrust factor (0.5..1), the motor lag (0..50 ms) and the "
+                                            "encoders (on in half the draws, sampled controllers only); simulate "
+                                            "the controller on each; print how many stay bounded and the RMSE "
+                                            "quantiles (heli_core.robustness).")
+    rob_source = rob.add_mutually_exclusive_group()
+    rob_source.add_argument("--preset", default=DEFAULT_PRESET, help=f"one of {all_preset_names()}")
+    rob_source.add_argument("--params", help="JSON file {name: value} with the 25 parameters")
+    rob.add_argument("--profile", default=None, help="model profile (default: the preset's own)")
+    rob.add_argument("--scenario", default="nominal", help="the scenario each draw varies (default nominal)")
+    rob.add_argument("--draws", type=int, default=200, help="number of draws (default 200)")
+    rob.add_argument("--seed", type=int, default=0, help="the draws' seed (default 0)")
+    rob.add_argument("--option", action="append", metavar="NAME=VALUE", help="model option (repeatable)")
+    rob.add_argument("--json", help="write every draw and the summary to this JSON file; its folder must exist")
+    rob.add_argument("--quiet", action="store_true", help="no progress bar")
+    rob.set_defaults(func=cmd_robustness)
     try:
         from ..campaign.cli import add_campaign_command
     except ImportError:  # campaign package not installed in this checkout

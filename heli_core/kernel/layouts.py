@@ -53,7 +53,9 @@ OPT_RATE_BW = 33  # [rad/s] that filter's bandwidth
 OPT_MOTOR_LAG = 34  # 1 the rotors' forces follow their commands with a first-order lag (motor_time_constant > 0)
 OPT_LAG_HALF = 35  # exp(-h / 2 tau), exp(-h / tau) for the plant step h (simulate.pack)
 OPT_LAG_FULL = 36
-OPT_SIZE = 37
+OPT_GAIN_FRONT = 37  # the front and back propellers' force multipliers (rotor_gain_front, rotor_gain_back)
+OPT_GAIN_BACK = 38
+OPT_SIZE = 39
 
 CONTROLLER_FUZZY = 0
 CONTROLLER_PID = 1

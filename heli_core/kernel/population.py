@@ -13,7 +13,7 @@ from .layouts import (
     C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
     OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA,
     OPT_LAG_FULL, OPT_LAG_HALF, OPT_MOTOR_LAG, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
-    OPT_F_MIN, OPT_FILTER_BW, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
+    OPT_F_MIN, OPT_FILTER_BW, OPT_GAIN_BACK, OPT_GAIN_FRONT, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
     OPT_PITCH_RATE_FILTERED, OPT_RK4, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW,
     OPT_REVERSE_FACTOR, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, Y_CTRL, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS, Y_FILTER,
     Y_PSI, Y_THETA,
@@ -187,11 +187,12 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
     f_max = opt[OPT_F_MAX]
     collective_first = opt[OPT_ALLOCATION] > 0.5
     reverse = opt[OPT_REVERSE_FACTOR]
+    gain_front, gain_back = opt[OPT_GAIN_FRONT], opt[OPT_GAIN_BACK]
     for j in range(n):
         u1 = total_thrust(v1[j], v2[j], cos_l[j], sgn_l[j])
         u2 = u2l[j]
         if clip:
-            f_front, f_back = rotor_forces(u1, u2, f_min, f_max, collective_first, reverse)
+            f_front, f_back = rotor_forces(u1, u2, f_min, f_max, collective_first, reverse, gain_front, gain_back)
             u1a[j] = f_front + f_back
             u2a[j] = f_front - f_back
         else:

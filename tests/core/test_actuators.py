@@ -27,32 +27,32 @@ def _demands(n: int = 4000, seed: int = 3) -> np.ndarray:
 @pytest.mark.parametrize("f_min", [-F_MAX, -1.0, 0.0])
 def test_collective_first_keeps_u1_and_both_forces_within_the_limits(f_min):
     for u1, u2 in _demands():
-        f_front, f_back = K.rotor_forces(u1, u2, f_min, F_MAX, True, 1.0)
+        f_front, f_back = K.rotor_forces(u1, u2, f_min, F_MAX, True, 1.0, 1.0, 1.0)
         assert f_min <= f_front <= F_MAX and f_min <= f_back <= F_MAX
         u1_clamped = min(max(u1, 2 * f_min), 2 * F_MAX)
         assert f_front + f_back == pytest.approx(u1_clamped, abs=1e-12)  # the collective, as demanded
         assert (f_front - f_back) * u2 >= -1e-12  # the pitch input never turned against its demand
         fits = f_min <= 0.5 * (u1 + u2) <= F_MAX and f_min <= 0.5 * (u1 - u2) <= F_MAX
         if fits:  # nothing saturates: the demand itself
-            assert (f_front, f_back) == K.rotor_forces(u1, u2, f_min, F_MAX, False, 1.0)
+            assert (f_front, f_back) == K.rotor_forces(u1, u2, f_min, F_MAX, False, 1.0, 1.0, 1.0)
 
 
 def test_per_rotor_clipping_can_reverse_u1_and_collective_first_cannot():
     u1, u2 = -1.0, 4.0  # docs/MODEL.md, "Rotor forces": one-way rotors
-    f_front, f_back = K.rotor_forces(u1, u2, 0.0, F_MAX, False, 1.0)
+    f_front, f_back = K.rotor_forces(u1, u2, 0.0, F_MAX, False, 1.0, 1.0, 1.0)
     assert (f_front, f_back) == (1.5, 0.0) and f_front + f_back > 0 > u1
-    f_front, f_back = K.rotor_forces(u1, u2, 0.0, F_MAX, True, 1.0)
+    f_front, f_back = K.rotor_forces(u1, u2, 0.0, F_MAX, True, 1.0, 1.0, 1.0)
     assert (f_front, f_back) == (0.0, 0.0)  # u1 clamped to 0 (one-way rotors cannot push down)
-    flips = sum((sum(K.rotor_forces(a, b, -1.0, F_MAX, False, 1.0)) * a < 0) for a, b in _demands())
+    flips = sum((sum(K.rotor_forces(a, b, -1.0, F_MAX, False, 1.0, 1.0, 1.0)) * a < 0) for a, b in _demands())
     assert flips > 0
-    assert all(sum(K.rotor_forces(a, b, -1.0, F_MAX, True, 1.0)) * a >= 0 for a, b in _demands())
+    assert all(sum(K.rotor_forces(a, b, -1.0, F_MAX, True, 1.0, 1.0, 1.0)) * a >= 0 for a, b in _demands())
 
 
 def test_a_reversed_rotor_gives_its_share_and_a_factor_of_one_is_the_plain_clip():
     for u1, u2 in _demands(500):
-        plain = K.rotor_forces(u1, u2, -F_MAX, F_MAX, False, 1.0)
+        plain = K.rotor_forces(u1, u2, -F_MAX, F_MAX, False, 1.0, 1.0, 1.0)
         assert plain == (min(max(0.5 * (u1 + u2), -F_MAX), F_MAX), min(max(0.5 * (u1 - u2), -F_MAX), F_MAX))
-        weak = K.rotor_forces(u1, u2, -F_MAX, F_MAX, False, 0.25)
+        weak = K.rotor_forces(u1, u2, -F_MAX, F_MAX, False, 0.25, 1.0, 1.0)
         for p, w in zip(plain, weak):
             assert w == (p if p >= 0 else 0.25 * p)
     with pytest.raises(OptionError, match="reverse_thrust_factor"):
