@@ -77,6 +77,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="HeliTune", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
     app.state.simulation_slots = asyncio.Semaphore(settings.simulate_concurrency)
+    app.state.robustness_slot = asyncio.Semaphore(1)  # one sweep at a time, beside the simulations
     app.state.simulate_limiter = fairness.RateLimiter(settings.client_simulate_rate, 2 * settings.client_simulate_rate)
     app.state.sockets = fairness.SocketCounter(settings.client_max_websockets)
     install_error_handlers(app)

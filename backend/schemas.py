@@ -268,6 +268,23 @@ class SimulateRequest(BaseModel):
         return integral_floats(data, ("job_id", "points"))
 
 
+class RobustnessRequest(SimulateRequest):
+    """POST /api/robustness: one controller (as POST /api/simulate names it) on seeded draws of
+    the rig's uncertain parts (heli_core.robustness)."""
+
+    model_config = ConfigDict(**_STRICT, json_schema_extra={"examples": [
+        {"preset": "rig_mpso", "profile": "rig", "draws": 50, "seed": 0},
+        {"preset": "pid_rig", "controller": "pid", "profile": "rig", "scenario": "disturbance", "draws": 20}]})
+
+    draws: int = Field(50, ge=1, le=10_000, description="draws (at most HELITUNE_MAX_ROBUSTNESS_DRAWS, 200)")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="the draws' seed: the same seed, the same sweep")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _integral_sweep(cls, data: Any) -> Any:
+        return integral_floats(data, ("job_id", "points", "draws", "seed"))
+
+
 class SimulateResponse(BaseModel):
     """SimulationResult.to_dict(), downsampled; non-finite samples (a diverged run) are null."""
 

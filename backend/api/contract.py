@@ -189,6 +189,11 @@ def contract_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         schemas["Cost"] = cost_schema(schemas["Cost"])
     if "SimulateRequest" in schemas:
         schemas["SimulateRequest"] = simulate_schema(schemas["SimulateRequest"], settings)
+    if "RobustnessRequest" in schemas:  # a simulation's source, and the sweep's own two fields
+        base = schemas["RobustnessRequest"]
+        extra = {k: copy.deepcopy(v) for k, v in base["properties"].items() if k in ("draws", "seed")}
+        extra["draws"]["maximum"] = settings.max_robustness_draws
+        schemas["RobustnessRequest"] = simulate_schema(base, settings, extra)
     for name in ("ViewerSource", "ViewerLoadRequest"):
         if name in schemas:
             base = schemas[name]

@@ -67,6 +67,9 @@ class Settings(BaseSettings):
         200_000, ge=1,
         description="t_final / dt bound for POST /api/simulate (each step is recorded in memory)")
     simulate_concurrency: int = Field(2, ge=1, le=64, description="simulations run at once; more wait")
+    max_robustness_draws: int = Field(
+        200, ge=1, le=10_000, description="draws one POST /api/robustness may ask for (each a full simulation); "
+                                          "one sweep runs at a time, others wait")
     checkpoint_seconds: float = Field(
         5.0, ge=0, description="a running job saves the solver state at most this often (0: every iteration)")
     cancel_grace_seconds: float = Field(

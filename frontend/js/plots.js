@@ -211,3 +211,32 @@ export function rotorFigure(result) {
   });
   return { traces, layout };
 }
+
+/** The robustness sweep (POST /api/robustness): each draw's RMSE against its motor lag, the
+ * bounded ones as dots (filled: encoders on), the diverged ones as crosses along the top. */
+export function robustnessFigure(sweep) {
+  const draws = sweep?.draws || [];
+  const bounded = draws.filter((d) => d.bounded);
+  const diverged = draws.filter((d) => !d.bounded);
+  const top = bounded.length ? 1.15 * Math.max(...bounded.map((d) => d.rmse)) : 1;
+  const lag = (d) => 1e3 * d.motor_time_constant;
+  const parts = (d) => `mass x${d.mass_scale.toFixed(3)}, K_f x${d.rotor_gain_front.toFixed(3)} / x${d.rotor_gain_back.toFixed(3)}, ` +
+    `reverse ${d.reverse_thrust_factor.toFixed(2)}, encoders ${d.encoders ? "on" : "off"}`;
+  const style = SOURCE_STYLES.a;
+  const traces = [{
+    type: "scatter", mode: "markers", name: `bounded (${bounded.length})`, x: bounded.map(lag), y: bounded.map((d) => d.rmse),
+    marker: { color: style.color, size: 7, symbol: bounded.map((d) => (d.encoders ? "circle" : "circle-open")) },
+    text: bounded.map(parts), hovertemplate: "RMSE %{y:.4f} rad, lag %{x:.0f} ms<br>%{text}<extra></extra>",
+  }, {
+    type: "scatter", mode: "markers", name: `diverged (${diverged.length})`, x: diverged.map(lag), y: diverged.map(() => top),
+    marker: { color: LIMIT_COLOR, size: 9, symbol: "x" },
+    text: diverged.map(parts), hovertemplate: "diverged, lag %{x:.0f} ms<br>%{text}<extra></extra>",
+  }];
+  const layout = {
+    ...themed(), margin: { l: 58, r: 12, t: 28, b: 40 }, showlegend: true,
+    legend: { orientation: "h", x: 0, y: 1.0, yanchor: "bottom" }, hovermode: "closest", uirevision: "robustness",
+    xaxis: { title: { text: "motor lag [ms]" }, zeroline: false, ...axisColors() },
+    yaxis: { title: { text: "RMSE [rad]", standoff: 2 }, rangemode: "tozero", ...axisColors() },
+  };
+  return { traces, layout };
+}

@@ -5,7 +5,7 @@ import { api, ApiError } from "./api.js";
 import { bus, catalog, jobs, sortedJobs, jobTitle, profileByName, pidPresetFor, rigRotors } from "./store.js";
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
 import { h, $, fmt, debounce, download, median, icon, ACTIVE_STATUSES } from "./util.js";
-import { tuneFigure, rotorFigure, observeChart, PLOT_CONFIG, SOURCE_STYLES } from "./plots.js";
+import { tuneFigure, rotorFigure, robustnessFigure, observeChart, PLOT_CONFIG, SOURCE_STYLES } from "./plots.js";
 import { route, navigate, hashFor } from "./router.js";
 
 const GROUP_TITLES = {
@@ -69,6 +69,8 @@ const timing = {
 };
 window.__heliTiming = timing;
 
+const ROBUSTNESS_DRAWS = 50; // a sweep from the Tune tab: a few seconds on the rig profile
+
 export class TuneTab {
   constructor() {
     this.params = {};
@@ -118,6 +120,7 @@ export class TuneTab {
     $("#t-file").addEventListener("change", (e) => this.loadFile(e.target));
     $("#t-save").addEventListener("click", () => this.save());
     $("#t-scenario").addEventListener("change", () => this.contextChanged());
+    $("#t-robustness").addEventListener("click", () => this.sweep());
     $("#t-pid").addEventListener("change", () => this.change());
     $("#t-compare").addEventListener("change", () => this.compareChanged());
     $("#t-snapshot").addEventListener("click", () => this.pin());
@@ -426,6 +429,35 @@ export class TuneTab {
   contextChanged() {
     this.cache.clear();
     this.change();
+  }
+
+  // ------------------------------------------------------------ robustness
+  /** The current parameters on ROBUSTNESS_DRAWS seeded draws of the rig's uncertain parts
+   * (POST /api/robustness): how many stay bounded, the RMSE quantiles, each draw against its lag. */
+  async sweep() {
+    const button = $("#t-robustness");
+    const summary = $("#t-robustness-summary");
+    const chart = $("#t-robustness-plot");
+    const { points, ...ctx } = this.context();
+    button.disabled = true;
+    summary.textContent = `Sweeping ${ROBUSTNESS_DRAWS} draws…`;
+    try {
+      const sweep = await api.post("api/robustness", { params: { ...this.params }, controller: "fuzzy", ...ctx,
+                                                      draws: ROBUSTNESS_DRAWS, seed: 0 });
+      const n = sweep.draws.length;
+      const bounded = sweep.draws.filter((d) => d.bounded).length;
+      const q = sweep.rmse_quantiles;
+      summary.textContent = `Bounded in ${bounded} of ${n} draws (${fmt(100 * sweep.bounded_fraction, 3)} %)` +
+        (bounded ? `; RMSE of those p10 ${fmt(q.p10)}, median ${fmt(q.p50)}, p90 ${fmt(q.p90)} rad.` : ".");
+      chart.hidden = false;
+      const figure = robustnessFigure(sweep);
+      await window.Plotly.react(chart, figure.traces, figure.layout, PLOT_CONFIG);
+      observeChart(chart);
+    } catch (err) {
+      summary.textContent = `Sweep failed: ${err.message}`;
+    } finally {
+      button.disabled = false;
+    }
   }
 
   // ------------------------------------------------------------ simulation

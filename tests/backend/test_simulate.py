@@ -90,3 +90,24 @@ def test_bad_simulations(client, body, loc, word):
 
 def test_unknown_job_is_404(client):
     assert _error(client, {"job_id": 10**9}, status=404) == "job 1000000000 not found"
+
+
+def test_a_robustness_sweep_is_heli_cores_sweep_of_the_resolved_controller(client):
+    from heli_core.options import options_for_profile
+    from heli_core.robustness import robustness_sweep
+
+    body = {"preset": "pid_rig", "profile": "rig", "scenario": "mass_half", "options": {"t_final": 2.0},
+            "draws": 5, "seed": 4}
+    response = client.http.post("/api/robustness", json=body)
+    assert response.status_code == 200, response.text
+    got = response.json()
+    want = robustness_sweep("pid_rig", options_for_profile("rig", {"t_final": 2.0}), draws=5, seed=4,
+                            scenario="mass_half", controller="pid").to_dict()
+    assert {k: got[k] for k in want} == want and got["controller"] == "pid"  # a PID preset implies the PID
+    assert set(got["params"]) == set(PID_PARAM_NAMES)
+    too_many = client.http.post("/api/robustness", json=body | {"draws": 10_000})
+    assert too_many.status_code == 422
+    (error,) = too_many.json()["detail"]
+    assert error["loc"] == ["body", "draws"] and "HELITUNE_MAX_ROBUSTNESS_DRAWS" in error["msg"]
+    no_source = client.http.post("/api/robustness", json={"draws": 2})
+    assert no_source.status_code == 422 and "exactly one of params, preset, job_id" in no_source.text

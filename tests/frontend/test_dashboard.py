@@ -388,3 +388,27 @@ def test_every_tab_fits_the_screen(page, size):
         page.click("#tab-tune")
         page.wait_for_function("() => window.__heliTiming.draws >= 1")
         screenshot(page, "tune-1366x768")
+
+
+def test_tune_robustness_sweep_draws_every_draw_and_says_what_the_api_says(page, api):
+    open_dashboard(page, "tune")
+    page.wait_for_function("() => window.__heliTiming.draws >= 1")
+    page.select_option("#t-profile", "rig")
+    page.click("#tune-options-details > summary")
+    page.fill("#tune-opt-t_final", "2")
+    page.locator("#tune-opt-t_final").dispatch_event("change")
+    page.wait_for_function("() => window.__heli.modules.tune.options.values().t_final === 2")
+    page.click("#t-robustness")
+    page.wait_for_function("() => document.querySelector('#t-robustness-summary').textContent.startsWith('Bounded in')",
+                           timeout=120_000)
+    tune = page.evaluate("""() => { const t = window.__heli.modules.tune; const c = t.context();
+                                    return {params: t.params, scenario: c.scenario, profile: c.profile,
+                                            options: c.options}; }""")
+    want = api.post("api/robustness", json={**tune, "controller": "fuzzy", "draws": 50, "seed": 0}).json()
+    bounded = sum(d["bounded"] for d in want["draws"])
+    assert page.inner_text("#t-robustness-summary").startswith(f"Bounded in {bounded} of 50 draws")
+    # what is drawn: one marker per draw, in the bounded and the diverged traces
+    drawn = page.evaluate("""() => [...document.querySelectorAll('#t-robustness-plot .scatterlayer .trace')]
+                                   .map((t) => t.querySelectorAll('.points path').length)""")
+    assert sum(drawn) == 50 and drawn[0] == bounded, drawn
+    screenshot(page, "tune-robustness")
