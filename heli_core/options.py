@@ -78,6 +78,7 @@ OPTION_LABELS: dict[str, str] = {
     "rotor_gain_front": "Front rotor gain",
     "rotor_gain_back": "Back rotor gain",
     "motor_time_constant": "Motor time constant",
+    "adaptation_leakage": "Adaptation leakage σ",
     "pid_derivative": "PID derivative of",
     "pid_anti_windup": "PID anti-windup",
     "sensing": "Angle sensing",
@@ -168,6 +169,10 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
                "[s] first-order lag of each rotor's force behind its command (motor and propeller), "
                "dF/dt = (F_command - F) / tau, integrated exactly over each plant step; 0: none. Needs a "
                "sampled controller.", "eq. 1 (actuators, rig v2)", low=0.0, high=1.0),
+    OptionSpec("adaptation_leakage", "float", 0.0,
+               "[1/s] sigma of the adaptation law's sigma-modification: dW_i/dt = -Gamma_i phi_i eta s - "
+               "sigma W_i, so the weights cannot wind up while the error cannot be driven to 0 (a "
+               "saturated rotor, a stop); 0: eq. 16 as printed.", "eq. 16 (rig v2)", low=0.0, high=100.0),
     OptionSpec("pid_derivative", "choice", "error",
                "The PID's derivative term: of the error (de/dt, the references' rates included), or of "
                "the measurement alone (d(angle)/dt): a reference that moves fast, like the decoupling's "
@@ -249,6 +254,7 @@ class ModelOptions:
     rotor_gain_front: float = 1.0
     rotor_gain_back: float = 1.0
     motor_time_constant: float = 0.0
+    adaptation_leakage: float = 0.0
     pid_derivative: str = "error"
     pid_anti_windup: str = "none"
     sensing: str = "exact"

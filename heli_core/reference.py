@@ -107,7 +107,7 @@ class ReferenceLoop:
             out *= k
         elif role == "robust_term":
             out -= k * s
-        return out, -gamma * phi * eta * s
+        return out, -gamma * phi * eta * s - self.options.adaptation_leakage * w
 
     def signals_and_derivative(self, t: float, y: np.ndarray) -> tuple[dict, np.ndarray]:
         eps, deps, theta, dtheta, psi, dpsi, z = y[:7]

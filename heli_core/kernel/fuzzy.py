@@ -87,8 +87,9 @@ def fuzzy_firing(x1: float, x2: float, coef: np.ndarray, phi: np.ndarray) -> Non
 @njit(cache=True, error_model="numpy", inline="always")
 def fuzzy_axis(e: float, de: float, k: float, k_role: int, p12: float, p22: float, eta: float,
                 gamma_off: int, y: np.ndarray, w_off: int, dy: np.ndarray, coef: np.ndarray,
-                phi: np.ndarray) -> float:
-    """One adaptive fuzzy controller: output (eq. 15) and weight derivative (eq. 16) into dy."""
+                phi: np.ndarray, leakage: float) -> float:
+    """One adaptive fuzzy controller: output (eq. 15) and weight derivative (eq. 16) into dy;
+    with ``leakage`` sigma > 0 (sigma-modification) each weight's derivative also has -sigma W."""
     if k_role == 0:
         fuzzy_firing(k * e, k * de, coef, phi)
     else:
@@ -98,6 +99,9 @@ def fuzzy_axis(e: float, de: float, k: float, k_role: int, p12: float, p22: floa
     for i in range(N_RULES):
         out += phi[i] * y[w_off + i]
         dy[w_off + i] = -coef[gamma_off + i] * phi[i] * eta * s
+    if leakage > 0.0:  # a branch, so sigma = 0 is eq. 16 bit for bit
+        for i in range(N_RULES):
+            dy[w_off + i] -= leakage * y[w_off + i]
     if k_role == 1:
         out *= k
     elif k_role == 2:

@@ -55,7 +55,8 @@ OPT_LAG_HALF = 35  # exp(-h / 2 tau), exp(-h / tau) for the plant step h (simula
 OPT_LAG_FULL = 36
 OPT_GAIN_FRONT = 37  # the front and back propellers' force multipliers (rotor_gain_front, rotor_gain_back)
 OPT_GAIN_BACK = 38
-OPT_SIZE = 39
+OPT_LEAKAGE = 39  # [1/s] sigma of the adaptation law's sigma-modification (adaptation_leakage)
+OPT_SIZE = 40
 
 CONTROLLER_FUZZY = 0
 CONTROLLER_PID = 1

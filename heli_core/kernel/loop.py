@@ -13,7 +13,7 @@ from numba import njit, prange
 from .layouts import (
     C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, N_RULES, N_SIG, N_STATE_FUZZY, N_STATE_PID, OPT_CONTROLLER,
     OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
-    OPT_FILTER_BW, OPT_GAIN_BACK, OPT_GAIN_FRONT, OPT_K_ROLE, OPT_LYAP_Q, OPT_MOTOR_LAG, OPT_N_STEPS, OPT_PID_ANTI_WINDUP, OPT_PID_DERIVATIVE, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
+    OPT_FILTER_BW, OPT_GAIN_BACK, OPT_GAIN_FRONT, OPT_K_ROLE, OPT_LEAKAGE, OPT_LYAP_Q, OPT_MOTOR_LAG, OPT_N_STEPS, OPT_PID_ANTI_WINDUP, OPT_PID_DERIVATIVE, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
     OPT_REVERSE_FACTOR, OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
     RES_PEAK_BACK, RES_PEAK_FRONT, RES_ROWS, RES_SAMPLES, RES_SAT_BACK, RES_SAT_FRONT, RES_SIZE,
     RES_T_END, SIG_DE_EPS, SIG_DE_PSI, SIG_DE_THETA, SIG_E_EPS, SIG_E_PSI, SIG_E_THETA, SIG_EPS,
@@ -69,9 +69,9 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
         p12 = coef[C_P12]
         p22 = coef[C_P22]
         v1 = fuzzy_axis(e_eps, de_eps, coef[0], k_role, p12, p22, eta[0], C_GAMMA_EP,
-                         y, Y_CTRL, dy, coef, phi)
+                         y, Y_CTRL, dy, coef, phi, opt[OPT_LEAKAGE])
         v2 = fuzzy_axis(e_psi, de_psi, coef[1], k_role, p12, p22, eta[1], C_GAMMA_EP,
-                         y, Y_CTRL + N_RULES, dy, coef, phi)
+                         y, Y_CTRL + N_RULES, dy, coef, phi, opt[OPT_LEAKAGE])
     else:
         on_measurement = opt[OPT_PID_DERIVATIVE] > 0.5  # the references' rates left out
         v1 = pid_output(coef[0], coef[1], coef[2], e_eps, y[Y_CTRL], y[Y_DEPS] if on_measurement else de_eps)
@@ -93,7 +93,7 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
     de_theta = y[Y_DTHETA] - dtheta_d
     if fuzzy:
         u2 = fuzzy_axis(e_theta, de_theta, coef[2], k_role, coef[C_P12], coef[C_P22], eta[2],
-                         C_GAMMA_T, y, Y_CTRL + 2 * N_RULES, dy, coef, phi)
+                         C_GAMMA_T, y, Y_CTRL + 2 * N_RULES, dy, coef, phi, opt[OPT_LEAKAGE])
     else:
         u2 = pid_output(coef[6], coef[7], coef[8], e_theta, y[Y_CTRL + 2],
                         y[Y_DTHETA] if opt[OPT_PID_DERIVATIVE] > 0.5 else de_theta)

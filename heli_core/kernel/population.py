@@ -13,7 +13,7 @@ from .layouts import (
     C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
     OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA,
     OPT_LAG_FULL, OPT_LAG_HALF, OPT_MOTOR_LAG, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
-    OPT_F_MIN, OPT_FILTER_BW, OPT_GAIN_BACK, OPT_GAIN_FRONT, OPT_K_ROLE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
+    OPT_F_MIN, OPT_FILTER_BW, OPT_GAIN_BACK, OPT_GAIN_FRONT, OPT_K_ROLE, OPT_LEAKAGE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
     OPT_PITCH_RATE_FILTERED, OPT_RK4, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW,
     OPT_REVERSE_FACTOR, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, Y_CTRL, Y_DEPS, Y_DPSI, Y_DTHETA, Y_EPS, Y_FILTER,
     Y_PSI, Y_THETA,
@@ -59,7 +59,8 @@ FINITE_MAX = 1.7976931348623157e308
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _axis_lanes(n: int, coef: np.ndarray, sig: np.ndarray, gamma_off: int, w_off: int, y: np.ndarray,
-                dy: np.ndarray, phi: np.ndarray, k_role: int, eta: float, out_row: int, k_row: int) -> None:
+                dy: np.ndarray, phi: np.ndarray, k_role: int, eta: float, out_row: int, k_row: int,
+                leakage: float) -> None:
     """fuzzy_axis and fuzzy_firing for every lane: inputs sig[L_X1], sig[L_X2] (scaled
     and clamped), s = p12 e + p22 de in sig[L_S]; output into sig[out_row], weight rates into dy.
     phi holds the N_RULES strengths, then their max and their sum, a row each. A loop over the
@@ -103,6 +104,12 @@ def _axis_lanes(n: int, coef: np.ndarray, sig: np.ndarray, gamma_off: int, w_off
             ph = p[j] * total[j]
             out[j] += ph * w[j]
             dw[j] = -g[j] * ph * eta * s[j]
+    if leakage > 0.0:  # fuzzy_axis's sigma-modification, rule by rule
+        for i in range(N_RULES):
+            w = y[w_off + i]
+            dw = dy[w_off + i]
+            for j in range(n):
+                dw[j] -= leakage * w[j]
     kk = coef[k_row]
     if k_role == 1:
         for j in range(n):
@@ -157,9 +164,9 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
         de_psi[j] = dpsi[j] - dr_psi
         eps_m[j] = em
     _inputs_lanes(n, e_eps, de_eps, k_eps, p12, p22, k_role, x1, x2, s)
-    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL, y, dy, phi, k_role, eta[0], L_V1, 0)
+    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL, y, dy, phi, k_role, eta[0], L_V1, 0, opt[OPT_LEAKAGE])
     _inputs_lanes(n, e_psi, de_psi, k_psi, p12, p22, k_role, x1, x2, s)
-    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL + N_RULES, y, dy, phi, k_role, eta[1], L_V2, 1)
+    _axis_lanes(n, coef, sig, C_GAMMA_EP, Y_CTRL + N_RULES, y, dy, phi, k_role, eta[1], L_V2, 1, opt[OPT_LEAKAGE])
     # pitch reference, eq. 9
     v1, v2 = sig[L_V1], sig[L_V2]
     lim = opt[OPT_PITCH_LIMIT]
@@ -179,7 +186,7 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
         cos_l[j] = cos_eps
         sgn_l[j] = sgn
     _inputs_lanes(n, e_theta, de_theta, k_theta, p12, p22, k_role, x1, x2, s)
-    _axis_lanes(n, coef, sig, C_GAMMA_T, Y_CTRL + 2 * N_RULES, y, dy, phi, k_role, eta[2], L_U2, 2)
+    _axis_lanes(n, coef, sig, C_GAMMA_T, Y_CTRL + 2 * N_RULES, y, dy, phi, k_role, eta[2], L_U2, 2, opt[OPT_LEAKAGE])
     # corrected eq. 6-7 and the rotors
     u2l, u1a, u2a = sig[L_U2], sig[L_U1A], sig[L_U2A]
     clip = opt[OPT_ROTOR_LIMITS_ON] > 0.5

@@ -51,6 +51,8 @@ CASES = [
     ("rig", "nominal", {"sensing": "encoders", "rate_estimate": "filtered_derivative"}),
     ("rig", "disturbance", {"t_final": 6.0, "sensing": "encoders", "encoder_counts_pitch": 512}),
     ("rig", "nominal", {"motor_time_constant": 0.03, "plant_substeps": 2}),
+    ("rig", "nominal", {"adaptation_leakage": 0.5}),
+    ("paper", "nominal", {"adaptation_leakage": 0.2}),
 ]
 
 
