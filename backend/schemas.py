@@ -276,7 +276,8 @@ class RobustnessRequest(SimulateRequest):
         {"preset": "rig_mpso", "profile": "rig", "draws": 50, "seed": 0},
         {"preset": "pid_rig", "controller": "pid", "profile": "rig", "scenario": "disturbance", "draws": 20}]})
 
-    draws: int = Field(50, ge=1, le=10_000, description="draws (at most HELITUNE_MAX_ROBUSTNESS_DRAWS, 200)")
+    draws: int = Field(50, ge=1, le=10_000, description="draws (at most HELITUNE_MAX_ROBUSTNESS_DRAWS, 200; "
+                                                        "left out: 50, or that cap if lower)")
     seed: int = Field(0, ge=0, le=2**32 - 1, description="the draws' seed: the same seed, the same sweep")
 
     @model_validator(mode="before")

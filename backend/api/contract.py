@@ -193,6 +193,7 @@ def contract_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         base = schemas["RobustnessRequest"]
         extra = {k: copy.deepcopy(v) for k, v in base["properties"].items() if k in ("draws", "seed")}
         extra["draws"]["maximum"] = settings.max_robustness_draws
+        extra["draws"]["default"] = min(extra["draws"].get("default", 1), settings.max_robustness_draws)
         schemas["RobustnessRequest"] = simulate_schema(base, settings, extra)
     for name in ("ViewerSource", "ViewerLoadRequest"):
         if name in schemas:

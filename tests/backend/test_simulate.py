@@ -109,5 +109,7 @@ def test_a_robustness_sweep_is_heli_cores_sweep_of_the_resolved_controller(clien
     assert too_many.status_code == 422
     (error,) = too_many.json()["detail"]
     assert error["loc"] == ["body", "draws"] and "HELITUNE_MAX_ROBUSTNESS_DRAWS" in error["msg"]
+    default = client.http.post("/api/robustness", json={k: v for k, v in body.items() if k != "draws"})
+    assert default.status_code == 200 and len(default.json()["draws"]) == 50  # the default, under the cap
     no_source = client.http.post("/api/robustness", json={"draws": 2})
     assert no_source.status_code == 422 and "exactly one of params, preset, job_id" in no_source.text

@@ -59,6 +59,8 @@ async def simulate_route(body: SimulateRequest, request: Request, settings: Sett
              responses={**NOT_FOUND, **CONFLICT, **TOO_LARGE, **TOO_MANY})
 async def robustness_route(body: RobustnessRequest, request: Request, settings: SettingsDep,
                            jobs: JobsDep) -> dict:
+    if "draws" not in body.model_fields_set:  # the default, within this service's cap
+        body = body.model_copy(update={"draws": min(body.draws, settings.max_robustness_draws)})
     if body.draws > settings.max_robustness_draws:
         raise invalid(("draws",), f"must be at most {settings.max_robustness_draws} "
                                   f"(HELITUNE_MAX_ROBUSTNESS_DRAWS), got {body.draws}")
