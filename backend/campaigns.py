@@ -33,7 +33,7 @@ from .db import ACTIVE_STATUSES
 from .jobs import JobConflict, JobManager, JobNotFound, QueueFull
 from .campaign_schemas import AlgorithmProgress, CampaignCreate, CampaignPublic, CampaignRun
 from .schemas import JobPublic
-from .validation import _at_most, domain_error, invalid, spec_limits
+from .validation import domain_error, invalid, spec_limits
 
 log = logging.getLogger("helitune.campaigns")
 PROGRESS_INTERVAL = 0.25  # [s] progress-only campaign messages on its stream, at most this often
@@ -51,10 +51,8 @@ class CampaignNotFound(JobNotFound):
 def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[CampaignConfig, dict[str, dict[str, Any]]]:
     """The campaign as it will run (CampaignConfig, seed drawn) and each algorithm's job spec
     (CampaignConfig.spec, seed 0 until a run gets its own): heli_core's checks, each FieldError a
-    422 at its own loc; then every job limit of POST /api/jobs for each algorithm, then the
+    422 at its own loc, every job limit of POST /api/jobs (SpecLimits) for each algorithm; then the
     campaign's evaluation bound."""
-    _at_most("iterations", body.iterations, settings.max_iterations, "HELITUNE_MAX_ITERATIONS")
-    _at_most("population", body.population, settings.max_population, "HELITUNE_MAX_POPULATION")
     try:
         config = CampaignConfig(
             runs=body.runs, iterations=body.iterations, population=body.population,
@@ -62,8 +60,8 @@ def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[Campai
             algorithms=tuple(dict.fromkeys(name.strip().lower() for name in body.algorithms)),
             bound_policy=body.bound_policy, cost=body.cost.to_spec(), options=body.options,
             hyperparameters=body.hyperparameters, profile=body.profile)
-        requests = {algorithm: config.spec(algorithm).check(spec_limits(settings)).to_dict()
-                    for algorithm in config.algorithms}
+        limits = spec_limits(settings)
+        requests = {algorithm: config.spec(algorithm, limits=limits).to_dict() for algorithm in config.algorithms}
     except FieldError as exc:
         raise domain_error(exc) from None
     total = config.runs * len(config.algorithms) * config.iterations * config.population

@@ -13,9 +13,7 @@ import sqlite3
 from datetime import datetime, timezone
 from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
-
-from pydantic import create_model
+from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 from heli_core.cost import CostSpec
 from heli_core.spec import upgrade
@@ -53,10 +51,6 @@ class CostBase(BaseModel):
 
     def to_spec(self) -> CostSpec:
         return self.spec_class(**self.model_dump())
-
-    def cost_description(self) -> str:
-        """What a candidate's cost is (CostSpec.describe)."""
-        return self.to_spec().describe()
 
 
 def cost_model(spec: type[CostSpec] = CostSpec, name: str = "Cost") -> type[CostBase]:
@@ -129,9 +123,6 @@ class JobCreate(BaseModel):
     def from_spec(cls, spec: dict[str, Any], label: str | None) -> "JobCreate":
         """The request as run, from the stored spec (OptimizationSpec.to_dict)."""
         return cls.model_validate({k: v for k, v in spec.items() if k != "spec_version"} | {"label": label})
-
-    def cost_description(self) -> str:
-        return self.cost.cost_description()
 
 
 class CostDescription(BaseModel):
@@ -220,7 +211,7 @@ class JobPublic(BaseModel):
         request = JobCreate.from_spec(upgrade(json.loads(row["request"])), row["label"])
         return cls(
             id=row["id"], label=row["label"], status=row["status"], request=request,
-            cost=request.cost_description(),
+            cost=request.cost.to_spec().describe(),
             progress=row["iteration"] / row["iterations"], iteration=row["iteration"],
             best_cost=row["best_cost"],
             best_params=None if row["best_params"] is None else json.loads(row["best_params"]),

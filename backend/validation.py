@@ -79,15 +79,14 @@ def spec_limits(settings: Settings) -> SpecLimits:
                       work_steps=Limit(settings.max_job_steps, "HELITUNE_MAX_JOB_STEPS"))
 
 
-def job_spec(body: JobCreate, settings: Settings, seed: int | None = None) -> OptimizationSpec:
+def job_spec(body: JobCreate, settings: Settings) -> OptimizationSpec:
     """The request as it will run: heli_core's OptimizationSpec, built and checked (seed drawn when
     null, hyperparameters and options filled in); a 422 naming the field otherwise."""
     _no_huge_integers(body.options)
-    chosen = seed if seed is not None else body.seed
     try:
         return OptimizationSpec.build(
             algorithm=body.algorithm, iterations=body.iterations, population=body.population,
-            seed=chosen if chosen is not None else secrets.randbits(32), hyperparameters=body.hyperparameters,
+            seed=body.seed if body.seed is not None else secrets.randbits(32), hyperparameters=body.hyperparameters,
             cost=body.cost.to_spec(), options=body.options, profile=body.profile, bound_policy=body.bound_policy,
             limits=spec_limits(settings))
     except FieldError as exc:

@@ -143,10 +143,9 @@ class CostSpec:
     def check(self) -> "CostSpec":
         """This cost, checked: each field against its metadata, then each field against the switch
         it needs. Returns the stored form (floats as floats); raises CostOptionError."""
-        values = {}
-        for info in self.fields_info():
-            values[info.name] = info.check(getattr(self, info.name))
-        for info in self.fields_info():
+        infos = self.fields_info()
+        values = {info.name: info.check(getattr(self, info.name)) for info in infos}
+        for info in infos:
             if info.needs and info.refused_without_need and values[info.name] != info.default and not values[info.needs]:
                 raise CostOptionError(info.name, f"needs {info.needs} (it acts only with it)")
         return replace(self, **values)
@@ -191,13 +190,6 @@ class CostSpec:
 
 COST_FIELDS: tuple[CostField, ...] = CostSpec.fields_info()
 COST_FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in COST_FIELDS)
-
-
-def describe_cost(effort_weight: float = 0.0, robust: bool = False, robust_aggregate: str = "mean",
-                  scenario: str = "nominal", step_check: bool = False, step_tolerance: float | None = None) -> str:
-    """CostSpec(...).describe() from its fields (reports written before CostSpec call it so)."""
-    return CostSpec(scenario=scenario, robust=robust, robust_aggregate=robust_aggregate, effort_weight=effort_weight,
-                    step_check=step_check, step_tolerance=step_tolerance).describe()
 
 
 assert set(ROBUST_SCENARIOS) <= set(SCENARIOS)

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import kernel as K
 from .cost import (COST_FIELD_NAMES, MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, ROBUST_SCENARIOS, STEP_PENALTY,
-                   CostOptionError, CostSpec, describe_cost)
+                   CostOptionError, CostSpec)
 from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
 from .options import ModelOptions
 from .pid import N_PID_PARAMS
@@ -33,7 +33,7 @@ PAPER_BOUNDED_ALGORITHMS = frozenset({"mpso", "aco", "ica"})
 CONTROLLERS = ("fuzzy", "pid")
 __all__ = ["BOUND_POLICIES", "CONTROLLERS", "COST_FIELD_NAMES", "CostOptionError", "CostSpec", "HelicopterProblem",
            "MAX_EFFORT_WEIGHT", "OUT_OF_DOMAIN_COST", "ROBUST_AGGREGATES", "ROBUST_SCENARIOS", "STEP_PENALTY",
-           "bounds_for", "check_robust_scenarios", "describe_cost"]
+           "bounds_for", "check_robust_scenarios"]
 
 
 def bounds_for(algorithm: str, bound_policy: str = "paper") -> np.ndarray:

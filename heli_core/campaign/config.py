@@ -20,7 +20,7 @@ from ..options import DEFAULT_PROFILE, ModelOptions, options_for_profile
 from ..errors import FieldError
 from ..kernel import DIVERGED_COST
 from ..problem import BOUND_POLICIES, ROBUST_SCENARIOS, HelicopterProblem
-from ..spec import OptimizationSpec
+from ..spec import OptimizationSpec, SpecLimits
 
 FORMAT = 2  # 2: the cost nested (a CostSpec); 1: its fields flat (read by from_dict)
 QUICK = {"runs": 3, "iterations": 20, "population": 10}  # every algorithm, the model unchanged
@@ -111,14 +111,14 @@ class CampaignConfig:
     def model_options(self) -> ModelOptions:
         return ModelOptions.from_dict(self.options)
 
-    def spec(self, algorithm: str, run: int | None = None) -> OptimizationSpec:
-        """Run `run` of `algorithm` as an OptimizationSpec (hyperparameters filled in, checked);
-        ``run=None``: the algorithm's template, seed 0."""
+    def spec(self, algorithm: str, run: int | None = None, limits: SpecLimits | None = None) -> OptimizationSpec:
+        """Run `run` of `algorithm` as an OptimizationSpec (hyperparameters filled in, checked, within
+        ``limits`` when given); ``run=None``: the algorithm's template, seed 0."""
         seed = 0 if run is None else self.run_seed(algorithm, run)
         return OptimizationSpec(algorithm=algorithm, iterations=self.iterations, population=self.population,
                                 seed=seed, hyperparameters=self.hyperparameters.get(algorithm, {}), cost=self.cost,
                                 options=self.model_options, profile=self.profile,
-                                bound_policy=self.bound_policy).check()
+                                bound_policy=self.bound_policy).check(limits)
 
     def problem(self, step_check: bool | None = None, **changes: Any) -> HelicopterProblem:
         """The objective of every run (model options overridden by `changes`, e.g. dt; the

@@ -68,19 +68,20 @@ def version_text() -> str:
         return "helitune (version unknown: not installed)"
 
 
-def check_html_target(path: str) -> Path:
-    """The --html file's folder must exist, and the path must not be a folder: checked before simulating."""
+def check_output_target(path: str, field: str = "html", example: str = "figure.html") -> Path:
+    """An output file's (--html, --json) folder must exist, and the path must not be a folder:
+    checked before simulating; the message names the flag."""
     target = Path(path)
     if target.is_dir():
-        raise CliInputError(f"html: {path} is a folder; give a file name such as {target / 'figure.html'}")
+        raise CliInputError(f"{field}: {path} is a folder; give a file name such as {target / example}")
     if not target.parent.is_dir():
-        raise CliInputError(f"html: the folder {target.parent} does not exist (create it, or choose another path)")
+        raise CliInputError(f"{field}: the folder {target.parent} does not exist (create it, or choose another path)")
     return target
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     if args.html:
-        check_html_target(args.html)
+        check_output_target(args.html)
     params, controller = resolve_source(args)
     options = options_for_profile(args.profile, parse_option_pairs(args.option))
     if args.compare_pid and controller == "pid":
@@ -133,7 +134,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from ..robustness import robustness_sweep
 
     if args.json:
-        check_html_target(args.json)
+        check_output_target(args.json, "json", "sweep.json")
     params, controller = resolve_source(args)
     options = options_for_profile(args.profile, parse_option_pairs(args.option))
     sweep = robustness_sweep(params, options, draws=args.draws, seed=args.seed, scenario=args.scenario,

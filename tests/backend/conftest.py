@@ -25,18 +25,12 @@ import uvicorn
 from websockets.sync.client import connect
 
 from backend.core.config import Settings
-from heli_core.cost import COST_FIELD_NAMES
+from request_support import nest_cost
 from backend.core.server import uvicorn_options
 from backend.main import create_app
 
 SHORT_OPTIONS = {"t_final": 2.0, "dt": 0.002}
 READY_TIMEOUT = 120.0  # a fresh checkout compiles the numba kernels on the first start
-
-
-def nest_cost(body: dict) -> dict:
-    """A request with its cost fields (heli_core.cost) moved into its `cost` object, as the API takes them."""
-    cost = {k: body.pop(k) for k in list(body) if k in COST_FIELD_NAMES}
-    return body | ({"cost": body.get("cost", {}) | cost} if cost else {})
 
 
 def tiny_job(**overrides: Any) -> dict[str, Any]:

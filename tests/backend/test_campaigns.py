@@ -18,7 +18,9 @@ from heli_core.campaign import CampaignConfig
 from heli_core.campaign.service_support import cli_arguments
 from heli_core.decision import PARAM_NAMES
 
-from .conftest import SHORT_OPTIONS, LiveServer, ServiceProcess, make_settings, nest_cost, recv_json, wait_until
+from request_support import nest_cost
+
+from .conftest import SHORT_OPTIONS, LiveServer, ServiceProcess, make_settings, recv_json, wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 TIMING = ("elapsed_mean_s",)  # the only figures of a table that depend on the machine, not the seeds

@@ -14,7 +14,8 @@ from backend.validation import normalize_job
 from heli_core.decision import PRESETS, vector_from_dict
 from heli_core.options import PROFILES, ModelOptions, options_for_profile
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESETS
-from heli_core.problem import HelicopterProblem, describe_cost
+from heli_core.cost import CostSpec
+from heli_core.problem import HelicopterProblem
 from heli_core.simulate import simulate
 
 from .conftest import SHORT_OPTIONS, tiny_job
@@ -106,7 +107,7 @@ def test_a_rig_job_with_effort_and_the_worst_case_completes_and_reports_its_cost
             request["cost"]["step_check"]) == ("rig", 0.5, "worst", False)
     options = options_for_profile("rig", {"t_final": 1.5})
     assert request["options"] == options.to_dict()
-    assert job["cost"] == describe_cost(0.5, True, "worst", "nominal") and "worst" in job["cost"]
+    assert job["cost"] == CostSpec(effort_weight=0.5, robust=True, robust_aggregate="worst").describe() and "worst" in job["cost"]
     # the worker minimized exactly that cost: recompute the best one
     problem = HelicopterProblem(options=options, robust=True, robust_aggregate="worst", effort_weight=0.5)
     best = problem(vector_from_dict(job["best_params"]))[0]
@@ -161,7 +162,7 @@ def test_the_cost_route_says_what_a_job_with_those_fields_will_carry(client):
     answer = client.http.post("/api/cost", json=fields)
     assert answer.status_code == 200, answer.text
     description = answer.json()["description"]
-    assert description == describe_cost(0.25, False, "mean", "mass_half", step_check=True)
+    assert description == CostSpec(scenario="mass_half", effort_weight=0.25, step_check=True).describe()
     assert description.startswith("RMSE + 0.25 IACS / T, scenario mass_half; the worse")
     job = client.submit(tiny_job(iterations=1, population=6, **fields))
     assert job["cost"] == description
@@ -182,7 +183,7 @@ def test_a_job_takes_the_step_tolerance_campaigns_have_and_its_worker_minimizes_
     job = client.wait_finished(client.submit(body)["id"], timeout=180)
     assert job["status"] == "completed", job
     assert job["request"]["cost"]["step_tolerance"] == 0.02
-    assert job["cost"] == describe_cost(0.0, False, "mean", "nominal", step_check=True, step_tolerance=0.02)
+    assert job["cost"] == CostSpec(step_check=True, step_tolerance=0.02).describe()
     assert "differ by more than 0.02" in job["cost"]
     options = ModelOptions.from_dict(job["request"]["options"])
     penalised = HelicopterProblem(options=options, step_check=True, step_tolerance=0.02)

@@ -16,7 +16,6 @@ from backend.jobs import JobConflict
 from backend.schemas import Cost, JobCreate, SimulateRequest
 from backend.validation import (domain_loc, integration_steps, invalid, model_options, normalize_job,
                                 normalize_simulation)
-from heli_core.cost import COST_FIELD_NAMES
 from heli_core.decision import ParameterError, dict_from_vector, get_preset
 from heli_core.optimize import HyperparameterError, UnknownAlgorithmError, get_algorithm
 from heli_core.options import ModelOptions, OptionError, options_for_profile
@@ -24,6 +23,7 @@ from heli_core.pid import PID_PARAM_NAMES, PID_PRESET
 from heli_core.problem import ROBUST_SCENARIOS
 from heli_core.scenarios import ScenarioError
 from heli_core.spec import OptimizationSpec
+from request_support import nest_cost
 
 SETTINGS = Settings()
 SHORT_OPTIONS = {"t_final": 2.0, "dt": 0.002}
@@ -46,12 +46,6 @@ DOMAIN_REFUSALS = [
     ({"options": {"gravity": 1.6}}, ("options", "gravity"), "unknown model option"),
     ({"options": {"t_final": 10**400}}, ("options", "t_final"), "integer of 1329 bits"),
 ]
-
-
-def nest_cost(body) -> dict:
-    """A request with its cost fields (heli_core.cost) moved into its `cost` object, as the API takes them."""
-    cost = {k: body.pop(k) for k in list(body) if k in COST_FIELD_NAMES}
-    return body | ({"cost": body.get("cost", {}) | cost} if cost else {})
 
 
 def tiny_job(**overrides):

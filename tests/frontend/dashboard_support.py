@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-from heli_core.cost import COST_FIELD_NAMES
+from request_support import nest_cost
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "test-artifacts" / "frontend"
@@ -62,8 +62,7 @@ def screenshot(page, name: str) -> Path:
 def create_job(api, **overrides) -> dict:
     body = {"algorithm": "pso", "iterations": 20, "population": 8, "seed": 1, "options": dict(SHORT)}
     body.update(overrides)
-    cost = {k: body.pop(k) for k in list(body) if k in COST_FIELD_NAMES}
-    response = api.post("api/jobs", json=body | ({"cost": cost} if cost else {}))
+    response = api.post("api/jobs", json=nest_cost(body))
     assert response.status_code == 201, response.text
     return response.json()
 
