@@ -20,7 +20,8 @@ import numpy as np
 STATUSES = ("queued", "running", "completed", "failed", "cancelled", "interrupted")
 ACTIVE_STATUSES = ("queued", "running")
 TERMINAL_STATUSES = ("completed", "failed", "cancelled", "interrupted")
-SCHEMA_VERSION = 3  # 2: jobs.attempts, jobs.client; 3: requests stored as OptimizationSpec (cost nested)
+SCHEMA_VERSION = 4  # 2: jobs.attempts, jobs.client; 3: requests stored as OptimizationSpec (cost nested);
+# 4: specs and campaigns stored before rig v2 name their profile "rig_v1" (heli_core.spec.upgrade)
 
 _STATUS_LIST = ", ".join(f"'{s}'" for s in STATUSES)
 SCHEMA = f"""
@@ -72,10 +73,11 @@ JOB_COLUMNS = frozenset({
 
 
 def _specs_from_requests(conn: sqlite3.Connection) -> None:
-    """Version 2 -> 3: every job's request becomes its OptimizationSpec dict (the cost fields nested
-    under "cost", the label only in its column), and every campaign's config (CampaignConfig format 2)
-    and per-algorithm job requests likewise. Values are kept as they were (json without float
-    round-off: the seeds above 2**63 stay exact)."""
+    """Every job's request becomes its OptimizationSpec dict at today's SPEC_VERSION, and every
+    campaign's config (CampaignConfig.FORMAT) and per-algorithm job requests likewise: version 2 -> 3
+    nests the cost fields under "cost" (the label only in its column), 3 -> 4 renames the profile
+    "rig" of before rig v2 to "rig_v1". Values are kept as they were (json without float round-off:
+    the seeds above 2**63 stay exact)."""
     from heli_core.campaign.config import upgrade_config
     from heli_core.spec import upgrade
 
@@ -94,6 +96,7 @@ MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
     1: ["ALTER TABLE jobs ADD COLUMN attempts TEXT NOT NULL DEFAULT '[]' CHECK (json_valid(attempts))",
         "ALTER TABLE jobs ADD COLUMN client TEXT"],
     2: [_specs_from_requests],
+    3: [_specs_from_requests],
 }
 HISTORY_COLUMNS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t")
 

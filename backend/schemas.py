@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 from heli_core.cost import CostSpec
 from heli_core.spec import upgrade
-from heli_core.options import DEFAULT_PROFILE, PROFILES
+from heli_core.options import DEFAULT_PROFILE, PROFILES, profile_scenarios
 
 from .core.config import MAX_SQLITE_INT
 
@@ -211,7 +211,7 @@ class JobPublic(BaseModel):
         request = JobCreate.from_spec(upgrade(json.loads(row["request"])), row["label"])
         return cls(
             id=row["id"], label=row["label"], status=row["status"], request=request,
-            cost=request.cost.to_spec().describe(),
+            cost=request.cost.to_spec().describe(profile_scenarios(request.profile)),
             progress=row["iteration"] / row["iterations"], iteration=row["iteration"],
             best_cost=row["best_cost"],
             best_params=None if row["best_params"] is None else json.loads(row["best_params"]),

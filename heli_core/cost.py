@@ -16,9 +16,10 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any
 
 from .errors import FieldError
+from .options import PAPER_SCENARIOS, PROFILES
 from .scenarios import SCENARIOS
 
-ROBUST_SCENARIOS = ("nominal", "mass_half", "mass_1_5", "disturbance")
+ROBUST_SCENARIOS = PAPER_SCENARIOS  # the robust cost's four unless the profile has its own
 ROBUST_AGGREGATES = ("mean", "worst")
 MAX_EFFORT_WEIGHT = 1000.0
 STEP_PENALTY = 1.0  # added to a candidate whose cost moves by more than step_tolerance (step check)
@@ -150,10 +151,11 @@ class CostSpec:
                 raise CostOptionError(info.name, f"needs {info.needs} (it acts only with it)")
         return replace(self, **values)
 
-    def describe(self) -> str:
-        """One line that says what a candidate's cost is, for reports and job pages."""
+    def describe(self, robust_scenarios: tuple[str, ...] = ROBUST_SCENARIOS) -> str:
+        """One line that says what a candidate's cost is, for reports and job pages (the robust
+        cost over ``robust_scenarios``: the profile's)."""
         per = "RMSE" if self.effort_weight == 0 else f"RMSE + {self.effort_weight:g} IACS / T"
-        where = (f"the {self.robust_aggregate} over {', '.join(ROBUST_SCENARIOS)}" if self.robust
+        where = (f"the {self.robust_aggregate} over {', '.join(robust_scenarios)}" if self.robust
                  else f"scenario {self.scenario}")
         check = "; the worse of the plant step and half of it" if self.step_check else ""
         if self.step_check and self.step_tolerance is not None:
@@ -192,4 +194,4 @@ COST_FIELDS: tuple[CostField, ...] = CostSpec.fields_info()
 COST_FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in COST_FIELDS)
 
 
-assert set(ROBUST_SCENARIOS) <= set(SCENARIOS)
+assert all(set(p.scenarios) <= set(SCENARIOS) for p in PROFILES.values())

@@ -18,6 +18,7 @@ from .errors import FieldError
 RIG_ROTOR_FORCE_CONSTANT = 0.1188  # [N/V]
 RIG_MOTOR_VOLTAGE_MAX = 24.0  # [V]
 RIG_ROTOR_THRUST_MAX = round(RIG_ROTOR_FORCE_CONSTANT * RIG_MOTOR_VOLTAGE_MAX, 4)  # [N] 2.8512
+RIG_PITCH_LIMIT_DEG = 32.0  # [deg] Quanser 3 DOF Helicopter: pitch range +-32 deg
 
 
 @dataclass(frozen=True)
@@ -357,32 +358,53 @@ def _validate_option(name: str, value: Any) -> None:
             raise OptionError(name, f"must be between {spec.low:g} and {spec.high:g}, got {value!r}")
 
 
+PAPER_SCENARIOS = ("nominal", "mass_half", "mass_1_5", "disturbance")
+RIG_SCENARIOS = ("nominal", "mass_0_9", "mass_1_1", "disturbance_rig")
+
+
 @dataclass(frozen=True)
 class ModelProfile:
-    """A named, documented set of option values (docs/MODEL.md, "Profiles")."""
+    """A named, documented set of option values (docs/MODEL.md, "Profiles"), and the scenarios
+    (heli_core.scenarios) a controller is judged on under it: the robust cost's and the presets'."""
 
     name: str
     label: str
     description: str
     values: tuple[tuple[str, Any], ...]
+    scenarios: tuple[str, ...] = PAPER_SCENARIOS
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "label": self.label, "description": self.description,
-                "options": dict(self.values)}
+                "options": dict(self.values), "scenarios": list(self.scenarios)}
 
 
 RIG_ROLL_REFERENCE = 0.4  # [rad] 23 deg: inside the elevation stops (-27.5..30 deg) with 7 deg to spare
+RIG_MOTOR_TIME_CONSTANT = 0.025  # [s] no Quanser figure: the middle of the robustness sweep's 0-50 ms
+
+_RIG_V1 = (("gravity_sign", "physical"), ("rotor_limits", True),
+           ("rotor_thrust_min", -RIG_ROTOR_THRUST_MAX), ("rotor_thrust_max", RIG_ROTOR_THRUST_MAX),
+           ("controller_rate_hz", 1000.0), ("roll_limit", True),
+           ("reference_amplitude_roll", RIG_ROLL_REFERENCE))
 
 PROFILES: dict[str, ModelProfile] = {p.name: p for p in (
     ModelProfile("paper", "Paper model", "The model as printed: every option at its default (gravity sign "
                  "as in eq. 1, no actuator limits, a continuous-time controller, 1 rad references).", ()),
-    ModelProfile("rig", "Quanser rig", "What the rig of Table 1 has: physical gravity, rotors of +-2.85 N, "
-                 "the controller sampled at 1 kHz with a zero-order hold, the elevation stops on, and a "
-                 f"roll reference of {RIG_ROLL_REFERENCE} rad that the stops allow.",
-                 (("gravity_sign", "physical"), ("rotor_limits", True),
-                  ("rotor_thrust_min", -RIG_ROTOR_THRUST_MAX), ("rotor_thrust_max", RIG_ROTOR_THRUST_MAX),
-                  ("controller_rate_hz", 1000.0), ("roll_limit", True),
-                  ("reference_amplitude_roll", RIG_ROLL_REFERENCE))),
+    ModelProfile("rig", "Quanser rig", "The rig of Table 1 as it senses and drives (rig v2): physical gravity, "
+                 "rotors of +-2.85 N allocated so saturation keeps the collective thrust's sign, a "
+                 f"{1000 * RIG_MOTOR_TIME_CONSTANT:g} ms motor lag, the controller sampled at 1 kHz reading the "
+                 "encoders and filtered-derivative rates, the elevation stops and pitch stops of "
+                 f"+-{RIG_PITCH_LIMIT_DEG:g} deg, mass changes that move gravity too, the PID with anti-windup and "
+                 f"its derivative on the measurement, and a roll reference of {RIG_ROLL_REFERENCE} rad that the "
+                 "stops allow. Judged on the rig's scenarios.",
+                 _RIG_V1 + (("pitch_limit_deg", RIG_PITCH_LIMIT_DEG), ("rotor_allocation", "collective_first"),
+                            ("motor_time_constant", RIG_MOTOR_TIME_CONSTANT), ("sensing", "encoders"),
+                            ("rate_estimate", "filtered_derivative"), ("mass_model", "inertia_and_gravity"),
+                            ("pid_anti_windup", "conditional"), ("pid_derivative", "measurement")),
+                 scenarios=RIG_SCENARIOS),
+    ModelProfile("rig_v1", "Ideal rig (v1)", "The rig as first modelled: physical gravity, rotors of +-2.85 N "
+                 "clipped one by one, the controller sampled at 1 kHz reading exact angles and rates, the "
+                 f"elevation stops on, and a roll reference of {RIG_ROLL_REFERENCE} rad; the paper's scenarios "
+                 "(mass changes that leave gravity alone). docs/RESULTS.md's first rig study used it.", _RIG_V1),
 )}
 DEFAULT_PROFILE = "paper"
 
@@ -396,6 +418,13 @@ def options_for_profile(profile: str = DEFAULT_PROFILE, overrides: dict[str, Any
     if profile not in PROFILES:
         raise ProfileError("profile", f"unknown model profile {profile!r}; valid: {sorted(PROFILES)}")
     return ModelOptions.from_dict({**dict(PROFILES[profile].values), **(overrides or {})})
+
+
+def profile_scenarios(profile: str = DEFAULT_PROFILE) -> tuple[str, ...]:
+    """The scenarios a controller is judged on under ``profile`` (the robust cost's, the presets')."""
+    if profile not in PROFILES:
+        raise ProfileError("profile", f"unknown model profile {profile!r}; valid: {sorted(PROFILES)}")
+    return PROFILES[profile].scenarios
 
 
 def profile_of(options: ModelOptions) -> str | None:

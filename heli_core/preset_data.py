@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 PRESET_DIR = Path(__file__).parent / "data" / "presets"
-METRIC_SCENARIOS = ("nominal", "mass_half", "mass_1_5", "disturbance")
 
 
 def load_preset_files(directory: Path = PRESET_DIR) -> dict[str, dict[str, Any]]:

@@ -23,7 +23,7 @@ from . import kernel as K
 from .cost import (COST_FIELD_NAMES, MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, ROBUST_SCENARIOS, STEP_PENALTY,
                    CostOptionError, CostSpec)
 from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
-from .options import ModelOptions
+from .options import ModelOptions, profile_scenarios
 from .pid import N_PID_PARAMS
 from .scenarios import SCENARIOS
 from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost, pack
@@ -82,7 +82,8 @@ class HelicopterProblem:
     @classmethod
     def from_spec(cls, spec: Any) -> "HelicopterProblem":
         """The objective of an OptimizationSpec (heli_core.spec): its cost, options and bounds."""
-        return cls(spec.cost, options=spec.options, bound_policy=spec.bound_policy)
+        return cls(spec.cost, options=spec.options, bound_policy=spec.bound_policy,
+                   robust_scenarios=profile_scenarios(spec.profile))
 
     def __getattr__(self, name: str) -> Any:  # the cost's fields as the problem's (problem.robust)
         if name in COST_FIELD_NAMES and "cost" in self.__dict__:
@@ -99,9 +100,7 @@ class HelicopterProblem:
         return packed
 
     def describe(self) -> str:
-        if self.robust_scenarios != ROBUST_SCENARIOS and self.cost.robust:
-            return self.cost.describe().replace(", ".join(ROBUST_SCENARIOS), ", ".join(self.robust_scenarios))
-        return self.cost.describe()
+        return self.cost.describe(self.robust_scenarios)
 
     @property
     def dim(self) -> int:

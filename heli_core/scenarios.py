@@ -1,4 +1,6 @@
-"""The paper's test cases (section 5): nominal, mass x0.5, mass x1.5, step disturbances."""
+"""The test cases: the paper's (section 5: nominal, mass x0.5, mass x1.5, step disturbances) and
+the rig's (issue 25: mass changes the rotors can hold, disturbances at a stated fraction of each
+axis's authority). Each model profile lists the ones it is judged on (options.PROFILES)."""
 
 from __future__ import annotations
 
@@ -8,6 +10,8 @@ from typing import Any
 import numpy as np
 
 from .errors import FieldError
+from .options import PROFILES, RIG_PITCH_LIMIT_DEG, RIG_ROTOR_THRUST_MAX
+from .params import NOMINAL_PLANT
 
 
 @dataclass(frozen=True)
@@ -46,8 +50,26 @@ class Scenario:
             "mass_scale": self.mass_scale,
             "disturbances": [{"axis": d.axis, "start": d.start, "magnitude": d.magnitude}
                              for d in self.disturbances],
+            "profiles": [p.name for p in PROFILES.values() if self.name in p.scenarios],
         }
 
+
+# The rig's scenarios (docs/MODEL.md, "Rig scenarios"). A body mass change of 10 % moves the
+# hover thrust by g 0.1 M_h = 1.40 N against 0.925 N nominal: x0.9 needs -0.47 N, x1.1 +2.32 N, at
+# most 41 % of the two rotors' 5.70 N (and 17 % of the reverse collective at reverse factor 0.5).
+# x0.5 and x1.5 with gravity need -6.07 N and +7.92 N: not flyable.
+RIG_MASS_CHANGE = 0.1
+# Each disturbance is this fraction of its axis's authority about the nominal hover (physical
+# gravity, rotors +-2.85 N, pitch stops +-32 deg): roll L_a (2 F_max - u_hover) = 3.15 N m,
+# pitch L_h (2 F_max - u_hover) = 0.85 N m, yaw L_a u_hover tan(32 deg) = 0.38 N m.
+RIG_DISTURBANCE_FRACTION = 0.2
+_RIG_HOVER = NOMINAL_PLANT.scaled(1.0, gravity_sign="physical").hover_thrust
+RIG_AXIS_AUTHORITY = {  # [N m]
+    "roll": NOMINAL_PLANT.L_a * (2 * RIG_ROTOR_THRUST_MAX - _RIG_HOVER),
+    "pitch": NOMINAL_PLANT.L_h * (2 * RIG_ROTOR_THRUST_MAX - _RIG_HOVER),
+    "yaw": NOMINAL_PLANT.L_a * _RIG_HOVER * float(np.tan(np.radians(RIG_PITCH_LIMIT_DEG))),
+}
+_RIG_STEPS = {"roll": 12.0, "pitch": 14.0, "yaw": 16.0}  # [s] the paper's instants
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
@@ -60,6 +82,20 @@ SCENARIOS: dict[str, Scenario] = {
             "Steps of 1, 1 and 0.1 on roll, pitch and yaw at 12, 14 and 16 s (Figs. 7).",
             disturbances=(Disturbance("roll", 12.0, 1.0), Disturbance("pitch", 14.0, 1.0),
                           Disturbance("yaw", 16.0, 0.1)),
+        ),
+        Scenario("mass_0_9", "Mass x0.9", f"Body mass x{1 - RIG_MASS_CHANGE:g}; with the rig profile's gravity "
+                 f"included, the hover thrust goes from {_RIG_HOVER:.2f} N to {NOMINAL_PLANT.scaled(1 - RIG_MASS_CHANGE, 'inertia_and_gravity', 'physical').hover_thrust:.2f} N.",
+                 mass_scale=1.0 - RIG_MASS_CHANGE),
+        Scenario("mass_1_1", "Mass x1.1", f"Body mass x{1 + RIG_MASS_CHANGE:g}; with the rig profile's gravity "
+                 f"included, the hover thrust goes from {_RIG_HOVER:.2f} N to {NOMINAL_PLANT.scaled(1 + RIG_MASS_CHANGE, 'inertia_and_gravity', 'physical').hover_thrust:.2f} N.",
+                 mass_scale=1.0 + RIG_MASS_CHANGE),
+        Scenario(
+            "disturbance_rig", "Disturbances (rig)",
+            "Torque steps of " + ", ".join(f"{RIG_DISTURBANCE_FRACTION * RIG_AXIS_AUTHORITY[a]:.3f}" for a in AXES)
+            + f" N m on roll, pitch and yaw at 12, 14 and 16 s: {RIG_DISTURBANCE_FRACTION:.0%} of each axis's "
+            "authority about the hover.",
+            disturbances=tuple(Disturbance(a, _RIG_STEPS[a], round(RIG_DISTURBANCE_FRACTION * RIG_AXIS_AUTHORITY[a], 4))
+                               for a in AXES),
         ),
     )
 }

@@ -22,7 +22,8 @@ from .optimize import Solver, check_solver_settings, create_solver, get_algorith
 from .options import DEFAULT_PROFILE, PROFILES, ModelOptions, ProfileError, options_for_profile
 from .problem import BOUND_POLICIES, HelicopterProblem, bounds_for
 
-SPEC_VERSION = 1  # 0: a job request stored before specs (the cost fields flat beside the others)
+SPEC_VERSION = 2  # 0: a job request stored before specs (the cost fields flat); 1: before rig v2
+# (profile "rig" then meant what is now "rig_v1": options.PROFILES)
 SPEC_FIELDS = ("algorithm", "iterations", "population", "seed", "hyperparameters", "cost", "options", "profile",
                "bound_policy")
 
@@ -162,13 +163,17 @@ class OptimizationSpec:
 
 def upgrade(data: dict[str, Any]) -> dict[str, Any]:
     """A stored spec dict at SPEC_VERSION: a version-0 request (cost fields flat, maybe a label)
-    gets its cost fields nested under "cost"; keys that are not spec fields are dropped."""
+    gets its cost fields nested under "cost"; a spec stored before rig v2 (version 0 or 1) with the
+    profile "rig" gets "rig_v1", the profile it was made under (its options are stored resolved;
+    the profile names the scenarios it is judged on); keys that are not spec fields are dropped."""
     version = data.get("spec_version", 0)
     if not isinstance(version, int) or not 0 <= version <= SPEC_VERSION:
         raise SpecError("spec_version", f"this HeliTune reads specs up to version {SPEC_VERSION}, got {version!r}")
     out = {k: v for k, v in data.items() if k in SPEC_FIELDS}
     if version == 0:
         out["cost"] = {k: data[k] for k in COST_FIELD_NAMES if k in data}
+    if version <= 1 and out.get("profile") == "rig":
+        out["profile"] = "rig_v1"
     out["spec_version"] = SPEC_VERSION
     return out
 

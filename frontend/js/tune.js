@@ -97,8 +97,6 @@ export class TuneTab {
     const presetSelect = $("#t-preset");
     presetSelect.replaceChildren(...catalog.presets.fuzzy.map((p) =>
       h("option", { value: p.name, title: p.description }, p.label)));
-    $("#t-scenario").replaceChildren(...catalog.scenarios.map((s) =>
-      h("option", { value: s.name, title: s.description }, s.label)));
     this.options = new OptionsForm($("#tune-options"), catalog.options, {
       prefix: "tune", summary: $("#tune-options-summary"), onChange: () => this.contextChanged(),
     });
@@ -119,7 +117,7 @@ export class TuneTab {
     });
     $("#t-file").addEventListener("change", (e) => this.loadFile(e.target));
     $("#t-save").addEventListener("click", () => this.save());
-    $("#t-scenario").addEventListener("change", () => this.contextChanged());
+    $("#t-scenario").addEventListener("change", () => { this.describeScenario(); this.contextChanged(); });
     $("#t-robustness").addEventListener("click", () => this.sweep());
     $("#t-pid").addEventListener("change", () => this.change());
     $("#t-compare").addEventListener("change", () => this.compareChanged());
@@ -145,6 +143,7 @@ export class TuneTab {
     if (preset) { this.clearErrors(); this.loadPreset(preset); }
     if (Number.isInteger(job) && job > 0 && job !== this.loadedJob) await this.loadJob(job, { scenario });
     else if (scenario && catalog.scenarios.some((s) => s.name === scenario)) $("#t-scenario").value = scenario;
+    this.describeScenario();
     if (scenario && !catalog.scenarios.some((s) => s.name === scenario)) {
       this.showErrors([`scenario "${scenario}" in the link is not one of ${catalog.scenarios.map((s) => s.name).join(", ")}.`]);
     }
@@ -163,6 +162,29 @@ export class TuneTab {
     if (!profile) return;
     $("#t-profile").value = profile.name;
     this.options.setProfile(profile);
+    this.renderScenarios(profile);
+  }
+
+  /** The profile's own scenarios first (what its robust cost and presets are judged on), the
+   * others after them; the chosen one stays chosen. */
+  renderScenarios(profile) {
+    const select = $("#t-scenario");
+    const chosen = select.value;
+    const own = profile.scenarios || [];
+    const option = (s) => h("option", { value: s.name, title: s.description }, s.label);
+    const others = catalog.scenarios.filter((s) => !own.includes(s.name));
+    select.replaceChildren(
+      h("optgroup", { label: `${profile.label} scenarios` },
+        ...own.map((name) => catalog.scenarios.find((s) => s.name === name)).filter(Boolean).map(option)),
+      ...(others.length ? [h("optgroup", { label: "Other scenarios" }, ...others.map(option))] : []));
+    if (chosen && catalog.scenarios.some((s) => s.name === chosen)) select.value = chosen;
+    this.describeScenario();
+  }
+
+  /** The chosen scenario's magnitudes in words, under the select. */
+  describeScenario() {
+    const scenario = catalog.scenarios.find((s) => s.name === $("#t-scenario").value);
+    $("#t-scenario-about").textContent = scenario ? scenario.description : "";
   }
 
   /** A preset's parameters, under the profile it was made for. */
@@ -356,6 +378,7 @@ export class TuneTab {
     const known = (name) => catalog.scenarios.some((s) => s.name === name);
     if (scenario && known(scenario)) $("#t-scenario").value = scenario;
     else if (job.request?.cost?.scenario) $("#t-scenario").value = job.request.cost.scenario;
+    this.describeScenario();
     this.setProfile(job.request?.profile || catalog.profiles[0]?.name);
     if (job.request?.options) this.options.set(job.request.options);
     this.contextChanged();
@@ -392,6 +415,7 @@ export class TuneTab {
     this.setParams(params, `file ${file.name}`);
     if (typeof data.scenario === "string" && catalog.scenarios.some((s) => s.name === data.scenario)) {
       $("#t-scenario").value = data.scenario;
+      this.describeScenario();
     }
     if (typeof data.profile === "string" && catalog.profiles.some((p) => p.name === data.profile)) {
       this.setProfile(data.profile);

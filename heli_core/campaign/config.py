@@ -16,13 +16,13 @@ import numpy as np
 from ..cost import COST_FIELD_NAMES, CostSpec
 from ..optimize import REGISTRY, HyperparameterError, check_solver_settings, get_algorithm
 from ..optimize.base import CountError, validate_hyperparameters
-from ..options import DEFAULT_PROFILE, ModelOptions, options_for_profile
+from ..options import DEFAULT_PROFILE, ModelOptions, options_for_profile, profile_scenarios
 from ..errors import FieldError
 from ..kernel import DIVERGED_COST
-from ..problem import BOUND_POLICIES, ROBUST_SCENARIOS, HelicopterProblem
+from ..problem import BOUND_POLICIES, HelicopterProblem
 from ..spec import OptimizationSpec, SpecLimits
 
-FORMAT = 2  # 2: the cost nested (a CostSpec); 1: its fields flat (read by from_dict)
+FORMAT = 3  # 3: rig v2 ("rig" before it is "rig_v1"); 2: the cost nested (a CostSpec); 1: its fields flat
 QUICK = {"runs": 3, "iterations": 20, "population": 10}  # every algorithm, the model unchanged
 # what must match for a rerun to resume a campaign folder (runs and algorithms may change); and every cost field
 RESUME_FIELDS = ("iterations", "population", "seed", "bound_policy", "options", "profile")
@@ -126,7 +126,13 @@ class CampaignConfig:
         options = replace(self.model_options, **changes) if changes else self.model_options
         cost = self.cost if step_check is None else replace(self.cost, step_check=step_check,
                                                             step_tolerance=self.cost.step_tolerance if step_check else None)
-        return HelicopterProblem(cost, options=options, bound_policy=self.bound_policy)
+        return HelicopterProblem(cost, options=options, bound_policy=self.bound_policy,
+                                 robust_scenarios=self.scenarios)
+
+    @property
+    def scenarios(self) -> tuple[str, ...]:
+        """The profile's scenarios: the robust cost's and the report's."""
+        return profile_scenarios(self.profile)
 
     @property
     def diverged_cost(self) -> float:
@@ -134,12 +140,12 @@ class CampaignConfig:
         up), divided by the number of scenarios when the robust cost is their mean (one diverged
         scenario is enough). No bounded run's RMSE comes near it."""
         if self.cost.robust and self.cost.robust_aggregate == "mean":
-            return DIVERGED_COST / len(ROBUST_SCENARIOS)
+            return DIVERGED_COST / len(self.scenarios)
         return DIVERGED_COST
 
     @property
     def cost_description(self) -> str:
-        return self.cost.describe()
+        return self.cost.describe(self.scenarios)
 
     def run_seed(self, algorithm: str, run: int) -> int:
         sequence = np.random.SeedSequence(self.seed, spawn_key=(zlib.crc32(algorithm.encode()), run))
@@ -199,11 +205,14 @@ class CampaignConfig:
 
 
 def upgrade_config(data: dict[str, Any]) -> dict[str, Any]:
-    """A stored campaign configuration at FORMAT: format 1's flat cost fields nested under "cost"."""
+    """A stored campaign configuration at FORMAT: format 1's flat cost fields nested under "cost";
+    before format 3 the profile "rig" was what is now "rig_v1" (spec.upgrade does the same)."""
     version = data.get("format", 1)
     if not isinstance(version, int) or not 1 <= version <= FORMAT:
         raise CampaignConfigError("format", f"this HeliTune reads campaign formats 1 to {FORMAT}, got {version!r}")
     if version == 1:
         data = {k: v for k, v in data.items() if k not in COST_FIELD_NAMES} | {
             "cost": {k: data[k] for k in COST_FIELD_NAMES if k in data}}
+    if version <= 2 and data.get("profile") == "rig":
+        data = data | {"profile": "rig_v1"}
     return data | {"format": FORMAT}

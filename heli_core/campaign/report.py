@@ -38,7 +38,6 @@ from ..decision import PARAM_NAMES, PRESETS
 from ..optimize import REGISTRY
 from ..plots import response_figure
 from ..options import PROFILES
-from ..problem import ROBUST_SCENARIOS
 from ..scenarios import get_scenario
 from ..pid import PID_PARAM_NAMES, PID_PRESETS, pid_preset_for
 from ..simulate import simulate
@@ -172,7 +171,7 @@ def simulation_tables(config: CampaignConfig, tables: dict[str, Any]) -> dict[st
     controllers.append(("pid", PID_PRESETS[pid_name]["label"], pid_name, "pid"))
     refined = options.refined()
     for key, name, params, controller in controllers:
-        for scenario in ROBUST_SCENARIOS:
+        for scenario in config.scenarios:
             res = simulate(params, scenario=scenario, options=options, controller=controller)
             results[(key, scenario)] = res
             finer = simulate(params, scenario=scenario, options=refined, controller=controller, max_points=2)
@@ -357,7 +356,7 @@ def _claims(config: CampaignConfig, tables: dict[str, Any], options: ReportOptio
     for alg in ("mpso", "pso"):
         if (alg, "nominal") not in rob:
             continue
-        cases = [rob[(alg, s)] for s in ROBUST_SCENARIOS if s != "nominal"]
+        cases = [rob[(alg, s)] for s in config.scenarios if s != "nominal"]
         bounded = [c for c in cases if not c["diverged"]]
         angles = [max(c["max_abs_eps"], c["max_abs_psi"], c["max_abs_theta"]) for c in bounded]
         out.append(f"**Best {label(alg)} under mass x0.5, mass x1.5 and the disturbances:** bounded (no divergence) "
@@ -493,7 +492,7 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str, o
                 fmt(r["iacs"], 2), fmt(r["peak_demand"], 2), fmt(not r["diverged"]),
                 fmt(r["max_abs_eps"], 3), fmt(r["max_abs_psi"], 3), fmt(r["max_abs_theta"], 3),
                 fmt(r["final_abs_error"], 4)] for r in tables["robustness"]]))
-    for scenario in ROBUST_SCENARIOS:
+    for scenario in config.scenarios:
         B.append(("figure", f"robustness_{scenario}", figures[f"robustness_{scenario}"],
                   f"Figure: {get_scenario(scenario).label}"))
 
@@ -614,7 +613,7 @@ def robustness_figures(config: CampaignConfig, tables: dict[str, Any], results: 
     shown = [a for a in ("mpso", "pso") if a in bests] or list(bests)[:2]
     pid_label = PID_PRESETS[pid_preset_for(config.profile)]["label"]
     figures = {}
-    for scenario in ROBUST_SCENARIOS:
+    for scenario in config.scenarios:
         runs_shown = [results[(a, scenario)] for a in shown] + [results[("pid", scenario)]]
         names = [f"best {label(a)}" for a in shown] + [pid_label]
         figures[scenario] = response_figure(runs_shown, names, title=f"{get_scenario(scenario).label}: best "
@@ -664,7 +663,7 @@ def build_report(out: Path | str, outcome_note: str = "", options: ReportOptions
     _write_csv(tdir / "step_check.csv", tables["step_check"])
     write_json_atomic(out / "bests.json", _jsonable(rendered["bests"]))
     rendered["figures"]["fig8"].write_html(out / "fig8_rmse_evolution.html", include_plotlyjs="directory")
-    for scenario in ROBUST_SCENARIOS:
+    for scenario in config.scenarios:
         rendered["figures"][f"robustness_{scenario}"].write_html(out / f"robustness_{scenario}.html",
                                                                  include_plotlyjs="directory")
     (out / "report.md").write_text(rendered["markdown"])

@@ -12,7 +12,8 @@ from backend.executors.runner import build_solver, run_job
 from backend.schemas import JobCreate, JobPublic
 from backend.validation import normalize_job
 from heli_core.decision import PRESETS, vector_from_dict
-from heli_core.options import PROFILES, ModelOptions, options_for_profile
+from heli_core.options import PROFILES, ModelOptions, options_for_profile, profile_scenarios
+from heli_core.scenarios import SCENARIOS
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESETS
 from heli_core.cost import CostSpec
 from heli_core.problem import HelicopterProblem
@@ -44,6 +45,24 @@ def test_profiles_and_presets_come_from_heli_core(client):
     for entry in presets["pid"]:
         assert list(entry["params"]) == list(PID_PARAM_NAMES)
         assert np.array_equal([entry["params"][n] for n in PID_PARAM_NAMES], PID_PRESETS[entry["name"]]["vector"])
+
+
+def test_each_profile_lists_its_scenarios_with_their_magnitudes(client):
+    everything = client.http.get("/api/scenarios").json()
+    assert [s["name"] for s in everything] == list(SCENARIOS)
+    rig = client.http.get("/api/scenarios", params={"profile": "rig"}).json()
+    assert [s["name"] for s in rig] == list(profile_scenarios("rig"))
+    by_name = {s["name"]: s for s in rig}
+    assert by_name["mass_1_1"]["mass_scale"] == pytest.approx(1.1) and by_name["mass_1_1"]["profiles"] == ["rig"]
+    steps = {d["axis"]: d["magnitude"] for d in by_name["disturbance_rig"]["disturbances"]}
+    assert steps == {d.axis: d.magnitude for d in SCENARIOS["disturbance_rig"].disturbances}
+    assert 0 < steps["pitch"] < 1.0  # the paper's 1 N m pitch step is beyond the rig
+    response = client.http.get("/api/scenarios", params={"profile": "quanser"})
+    assert response.status_code == 422 and response.json()["detail"][0]["loc"][-1] == "profile"
+    cost = {"robust": True, "robust_aggregate": "worst"}
+    rig_text = client.http.post("/api/cost", params={"profile": "rig"}, json=cost).json()["description"]
+    paper_text = client.http.post("/api/cost", json=cost).json()["description"]
+    assert "mass_0_9, mass_1_1, disturbance_rig" in rig_text and "mass_half, mass_1_5" in paper_text
 
 
 def test_a_profile_resolves_to_its_options_and_individual_options_win(client):
@@ -107,12 +126,16 @@ def test_a_rig_job_with_effort_and_the_worst_case_completes_and_reports_its_cost
             request["cost"]["step_check"]) == ("rig", 0.5, "worst", False)
     options = options_for_profile("rig", {"t_final": 1.5})
     assert request["options"] == options.to_dict()
-    assert job["cost"] == CostSpec(effort_weight=0.5, robust=True, robust_aggregate="worst").describe() and "worst" in job["cost"]
-    # the worker minimized exactly that cost: recompute the best one
-    problem = HelicopterProblem(options=options, robust=True, robust_aggregate="worst", effort_weight=0.5)
+    rig_scenarios = profile_scenarios("rig")
+    assert job["cost"] == CostSpec(effort_weight=0.5, robust=True, robust_aggregate="worst").describe(rig_scenarios)
+    assert "worst" in job["cost"] and "disturbance_rig" in job["cost"]
+    # the worker minimized exactly that cost, over the rig's scenarios: recompute the best one
+    problem = HelicopterProblem(options=options, robust=True, robust_aggregate="worst", effort_weight=0.5,
+                                robust_scenarios=rig_scenarios)
     best = problem(vector_from_dict(job["best_params"]))[0]
     assert best == pytest.approx(job["best_cost"], rel=1e-12)
-    plain = HelicopterProblem(options=options, robust=True)(vector_from_dict(job["best_params"]))[0]
+    plain = HelicopterProblem(options=options, robust=True, robust_scenarios=rig_scenarios)(
+        vector_from_dict(job["best_params"]))[0]
     assert plain != pytest.approx(job["best_cost"], rel=1e-6)
     # a simulation of the job uses its profile's options unless told otherwise
     again = _simulate(client, job_id=job["id"], points=10)

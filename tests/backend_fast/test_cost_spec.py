@@ -24,8 +24,8 @@ class CostWithRate(CostSpec):
         0.0, kind="float", label="Control-rate weight", low=0.0, high=10.0,
         description="mu of + mu * mean |du/dt| (a test's field)")
 
-    def describe(self) -> str:
-        return super().describe() + (f", + {self.control_rate_weight:g} |du/dt|" if self.control_rate_weight else "")
+    def describe(self, *scenarios) -> str:
+        return super().describe(*scenarios) + (f", + {self.control_rate_weight:g} |du/dt|" if self.control_rate_weight else "")
 
 
 def test_the_new_field_is_listed_checked_and_stored():

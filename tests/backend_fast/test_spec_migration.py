@@ -32,11 +32,12 @@ def migrated(tmp_path):
 
 
 def _flat_to_spec(request: dict) -> dict:
-    """What the old flat request says, in the spec's shape (written out here, not by heli_core)."""
+    """What the old flat request says, in the spec's shape (written out here, not by heli_core); the
+    profile "rig" of then is "rig_v1" today (rig v2 took the name)."""
     return {"algorithm": request["algorithm"], "iterations": request["iterations"],
             "population": request["population"], "seed": request["seed"],
             "hyperparameters": request["hyperparameters"], "options": request["options"],
-            "profile": request["profile"], "bound_policy": request["bound_policy"],
+            "profile": {"rig": "rig_v1"}.get(request["profile"], request["profile"]), "bound_policy": request["bound_policy"],
             "cost": {name: request[name] for name in COST_FIELD_NAMES}}
 
 
@@ -68,7 +69,7 @@ def test_the_old_campaign_reads_back_and_its_runs_get_specs(migrated):
     answered = RECORDED["campaign"]
     row = migrated.get_campaign(answered["id"])
     config = CampaignConfig.from_dict(json.loads(row["config"]))
-    assert json.loads(row["config"])["format"] == 2
+    assert json.loads(row["config"])["format"] == 3
     assert config.cost_description == answered["cost"]
     old = answered["config"]
     assert config.cost.to_dict() == {name: old[name] for name in COST_FIELD_NAMES}

@@ -24,12 +24,12 @@ def _weights(res, axis: str = "eps") -> np.ndarray:
 
 def test_leakage_bounds_the_roll_weights_on_an_unreachable_target_and_costs_tracking_on_a_reachable_one():
     unreachable = {"reference_amplitude_roll": 1.0}  # beyond the rig's 30 deg stop
-    wound = simulate("rig_mpso", "nominal", options_for_profile("rig", unreachable))
-    leaky = simulate("rig_mpso", "nominal", options_for_profile("rig", unreachable | {"adaptation_leakage": 0.1}))
+    wound = simulate("rig_mpso", "nominal", options_for_profile("rig_v1", unreachable))
+    leaky = simulate("rig_mpso", "nominal", options_for_profile("rig_v1", unreachable | {"adaptation_leakage": 0.1}))
     assert np.max(np.abs(_weights(leaky))) < 0.6 * np.max(np.abs(_weights(wound)))
     assert not leaky.diverged
-    plain = simulate("rig_mpso", "nominal", options_for_profile("rig"))
-    costly = simulate("rig_mpso", "nominal", options_for_profile("rig", {"adaptation_leakage": 0.1}))
+    plain = simulate("rig_mpso", "nominal", options_for_profile("rig_v1"))
+    costly = simulate("rig_mpso", "nominal", options_for_profile("rig_v1", {"adaptation_leakage": 0.1}))
     assert costly.rmse > plain.rmse  # tuned without leakage: re-tune with it
 
 
@@ -45,7 +45,7 @@ def test_the_continuous_kernel_agrees_with_the_reference_with_leakage():
 
 
 def test_the_sampled_kernel_agrees_with_the_reference_with_leakage():
-    options = options_for_profile("rig", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0,
+    options = options_for_profile("rig_v1", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0,
                                           "adaptation_leakage": 0.5})
     fast = simulate(SMOOTH, "nominal", options)
     slow = reference_simulate_sampled(SMOOTH, "nominal", options)

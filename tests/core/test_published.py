@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from heli_core.options import options_for_profile
-from heli_core.preset_data import METRIC_SCENARIOS, load_preset_files
+from heli_core.options import options_for_profile, profile_scenarios
+from heli_core.preset_data import load_preset_files
 from heli_core.preset_figures import preset_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -26,8 +26,8 @@ PRESET_FILES = load_preset_files()
 TOL = 1e-9
 
 
-def _assert_same(recorded: dict, fresh: dict, where: str) -> None:
-    assert set(recorded) == set(METRIC_SCENARIOS), where
+def _assert_same(recorded: dict, fresh: dict, where: str, profile: str) -> None:
+    assert set(recorded) == set(profile_scenarios(profile)), where
     for scenario, figures in fresh.items():
         for key, value in figures.items():
             old = recorded[scenario][key]
@@ -41,7 +41,7 @@ def _assert_same(recorded: dict, fresh: dict, where: str) -> None:
 def test_every_preset_file_recomputes_to_its_recorded_figures(name):
     record = PRESET_FILES[name]
     fresh = preset_metrics(record["params"], record["controller"], record["profile"])
-    _assert_same(record["metrics"], fresh, name)
+    _assert_same(record["metrics"], fresh, name, record["profile"])
 
 
 @pytest.mark.parametrize("path", RESULT_FILES, ids=[p.stem for p in RESULT_FILES])
@@ -50,7 +50,7 @@ def test_every_published_best_recomputes_to_its_recorded_figures(path):
     assert data["controllers"], path.name
     for key, entry in data["controllers"].items():
         fresh = preset_metrics(entry["params"], entry["controller"], data["profile"])
-        _assert_same(entry["metrics"], fresh, f"{path.stem}/{key}")
+        _assert_same(entry["metrics"], fresh, f"{path.stem}/{key}", data["profile"])
 
 
 def test_results_md_quotes_the_published_figures():
@@ -65,13 +65,13 @@ def test_results_md_quotes_the_published_figures():
                 assert f"{m['rmse']:.4f}" in text, f"{path.stem}/{key}: nominal RMSE {m['rmse']:.4f} not quoted"
 
 
-RIG_PRESETS = [name for name, r in PRESET_FILES.items() if r["profile"] == "rig"]
+RIG_PRESETS = [name for name, r in PRESET_FILES.items() if r["profile"].startswith("rig")]
 
 
 @pytest.mark.parametrize("name", RIG_PRESETS)
 def test_published_rig_controllers_are_ones_a_rig_could_fly(name):
     record = PRESET_FILES[name]
-    limits = options_for_profile("rig")
+    limits = options_for_profile(record["profile"])
     for scenario, m in record["metrics"].items():
         assert not m["diverged"], f"{name} diverges in {scenario}"
         assert m["rmse"] < 1.0, f"{name} does not track in {scenario}"

@@ -22,7 +22,7 @@ from heli_core.simulate import simulate
 
 from test_kernel import SMOOTH
 
-RIG = options_for_profile("rig")
+RIG = options_for_profile("rig_v1")
 BEFORE = Path(__file__).parent.parent / "data" / "paper_profile_before_rig.json"
 VARIANTS = {"default": {}, "euler": {"integrator": "euler"}, "angle": {"disturbance_channel": "angle"},
             "roll_limit": {"roll_limit": True}, "gravity_mass": {"mass_model": "inertia_and_gravity"}}
@@ -58,7 +58,7 @@ def test_the_sampled_kernel_agrees_with_a_plain_sampled_reference(case):
     the compiled loop against solve_ivp on the held inputs (limits of the angles kept out of
     reach so the reference need not model them)."""
     params, controller, scenario = case
-    options = options_for_profile("rig", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0})
+    options = options_for_profile("rig_v1", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0})
     fast = simulate(params, scenario, options, controller=controller)
     slow = reference_simulate_sampled(params, scenario, options, controller=controller)
     assert np.nanmax(np.abs(fast.series["theta"])) < math.radians(89.0)
@@ -117,7 +117,7 @@ def test_reference_amplitudes_scale_each_axis():
 
 
 def test_doubling_the_plant_substeps_barely_moves_a_smooth_sampled_loop():
-    options = options_for_profile("rig")
+    options = options_for_profile("rig_v1")
     base = simulate("pid_rig", "nominal", options, controller="pid", max_points=2)
     finer = simulate("pid_rig", "nominal", options.refined(), controller="pid", max_points=2)
     assert options.refined().plant_substeps == 2 * options.plant_substeps
@@ -125,11 +125,11 @@ def test_doubling_the_plant_substeps_barely_moves_a_smooth_sampled_loop():
 
 
 def test_profiles_resolve_and_individual_options_override():
-    assert profile_of(RIG) == "rig" and profile_of(ModelOptions()) == "paper"
+    assert profile_of(RIG) == "rig_v1" and profile_of(ModelOptions()) == "paper"
     assert RIG.sampled and RIG.rotor_limits and RIG.gravity_sign == "physical" and RIG.roll_limit
-    override = options_for_profile("rig", {"rotor_limits": False, "controller_rate_hz": 500.0})
+    override = options_for_profile("rig_v1", {"rotor_limits": False, "controller_rate_hz": 500.0})
     assert not override.rotor_limits and override.step == pytest.approx(2e-3) and profile_of(override) is None
-    assert set(PROFILES) == {"paper", "rig"}
+    assert set(PROFILES) == {"paper", "rig", "rig_v1"}
     with pytest.raises(ProfileError) as err:
         options_for_profile("quanser")
     assert err.value.field == "profile" and "rig" in str(err.value)
@@ -195,7 +195,7 @@ def test_a_torque_step_acts_over_a_plant_substep_when_it_starts_before_the_subst
     """The sampled plant holds each substep's torque at the substep's midpoint (kernel
     plant_rk4_step): a step starting 0.4 ms into a 1 ms substep acts over all of it, one starting
     0.6 ms in only from the next substep, and any start before the midpoint is the same run."""
-    options = options_for_profile("rig", {"t_final": 2.0})
+    options = options_for_profile("rig_v1", {"t_final": 2.0})
     assert options.sampled and options.plant_substeps == 1 and options.disturbance_channel == "torque"
     early, before_mid, after_mid = (simulate("rig_mpso", _roll_step_at(s), options, max_points=2)
                                     for s in (1.0001, 1.0004, 1.0006))

@@ -16,7 +16,7 @@ from heli_core.robustness import Draw, Ranges, RobustnessError, draw_variations,
 from heli_core.scenarios import get_scenario
 from heli_core.simulate import simulate
 
-SHORT_RIG = options_for_profile("rig", {"t_final": 2.0})
+SHORT_RIG = options_for_profile("rig_v1", {"t_final": 2.0})
 
 
 def test_draws_are_seeded_and_within_their_ranges():
@@ -98,6 +98,6 @@ RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "robustness
 def test_the_published_sweeps_are_what_the_sweep_gives_and_fall_short_of_rig_v2s_95_percent(preset, controller):
     """docs/MODEL.md, "Robustness sweep": today's rig controllers on 200 draws, recomputed."""
     stored = json.loads((RESULTS / f"{preset}-nominal-200-seed0.json").read_text())
-    sweep = robustness_sweep(preset, options_for_profile("rig"), draws=200, seed=0, controller=controller)
+    sweep = robustness_sweep(preset, options_for_profile("rig_v1"), draws=200, seed=0, controller=controller)
     assert sweep.to_dict() == stored
     assert sweep.bounded_fraction < 0.95  # the published rig controllers are not robust to these parts yet

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Query
 
 from heli_core.cost import COST_FIELDS
 from heli_core.decision import PRESETS, bounds_table, dict_from_vector
 from heli_core.optimize import REGISTRY
-from heli_core.options import OPTION_SPECS, PROFILES
+from heli_core.options import OPTION_SPECS, PROFILES, profile_scenarios
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESETS
 from heli_core.scenarios import SCENARIOS
+
+from ...schemas import ProfileName
 
 router = APIRouter(prefix="/api", tags=["catalogue"])
 
@@ -41,9 +43,16 @@ async def presets() -> dict[str, Any]:
 
 
 @router.get("/scenarios", summary="The test cases (nominal, mass changes, disturbances)",
-            responses={200: {"content": {"application/json": {"example": [SCENARIOS["disturbance"].to_dict()]}}}})
-async def scenarios() -> list[dict[str, Any]]:
-    return [scenario.to_dict() for scenario in SCENARIOS.values()]
+            description="Every scenario with its magnitudes: `mass_scale` (the body mass M_h; whether gravity "
+                        "follows is the option `mass_model`) and the disturbance steps (N m with "
+                        "`disturbance_channel` torque). `profiles`: the profiles judged on it (their robust "
+                        "cost and presets); `?profile=` lists only that profile's, in its order.",
+            responses={200: {"content": {"application/json": {"example": [SCENARIOS["disturbance_rig"].to_dict()]}}}})
+async def scenarios(profile: Annotated[ProfileName | None, Query(description="only this profile's scenarios")] = None
+                    ) -> list[dict[str, Any]]:
+    if profile is None:
+        return [scenario.to_dict() for scenario in SCENARIOS.values()]
+    return [SCENARIOS[name].to_dict() for name in profile_scenarios(profile)]
 
 
 @router.get("/options", summary="The model options, with defaults and limits",
@@ -65,7 +74,8 @@ async def cost_fields() -> list[dict[str, Any]]:
 
 @router.get("/profiles", summary="The model profiles: named sets of option values",
             description="`options` holds the values a profile sets; every other option takes its default "
-                        "(GET /api/options). `profile` on jobs, simulate and the viewer takes a name.",
+                        "(GET /api/options); `scenarios`: the ones a controller is judged on under it (the "
+                        "robust cost's, in order). `profile` on jobs, simulate and the viewer takes a name.",
             responses={200: {"content": {"application/json": {"example": [PROFILES["rig"].to_dict()]}}}})
 async def profiles() -> list[dict[str, Any]]:
     return [profile.to_dict() for profile in PROFILES.values()]

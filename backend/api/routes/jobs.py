@@ -17,8 +17,9 @@ from ...jobs import JobConflict
 
 from ...core.config import MAX_SQLITE_INT
 from heli_core.cost import CostOptionError
+from heli_core.options import DEFAULT_PROFILE, profile_scenarios
 
-from ...schemas import Cost, CostDescription, IterationItem, JobCreate, JobList, JobPublic, Status
+from ...schemas import Cost, CostDescription, IterationItem, JobCreate, JobList, JobPublic, ProfileName, Status
 from ...validation import invalid, normalize_job
 from ..deps import JobsDep, SettingsDep
 from ..errors import CONFLICT, NOT_FOUND, QUEUE_FULL, TOO_LARGE
@@ -41,12 +42,15 @@ async def create_job(body: JobCreate, request: Request, jobs: JobsDep, settings:
              description="The sentence a job with this `cost` (that of POST /api/jobs) carries as its "
                          "`cost` text: what a candidate's cost is. The job form shows it as the fields change.",
              responses={**TOO_LARGE})
-async def describe_cost_route(body: Cost) -> CostDescription:  # type: ignore[valid-type]
+async def describe_cost_route(body: Cost,  # type: ignore[valid-type]
+                              profile: Annotated[ProfileName, Query(description="the job's model profile: its "
+                                                                    "scenarios are the robust cost's")] = DEFAULT_PROFILE
+                              ) -> CostDescription:
     try:
         cost = body.to_spec().check()
     except CostOptionError as exc:  # its loc is ("cost", field); here the body is the cost
         raise invalid(exc.loc[1:], str(exc)) from None
-    return CostDescription(description=cost.describe())
+    return CostDescription(description=cost.describe(profile_scenarios(profile)))
 
 
 @router.get("/jobs", response_model=JobList, summary="List jobs, newest first")
