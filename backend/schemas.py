@@ -265,7 +265,7 @@ class RobustnessRequest(SimulateRequest):
 
     model_config = ConfigDict(**_STRICT, json_schema_extra={"examples": [
         {"preset": "rig_mpso", "profile": "rig", "draws": 50, "seed": 0},
-        {"preset": "pid_rig", "controller": "pid", "profile": "rig", "scenario": "disturbance", "draws": 20}]})
+        {"preset": "pid_rig", "controller": "pid", "profile": "rig", "scenario": "disturbance_rig", "draws": 20}]})
 
     draws: int = Field(50, ge=1, le=10_000, description="draws (at most HELITUNE_MAX_ROBUSTNESS_DRAWS, 200; "
                                                         "left out: 50, or that cap if lower)")

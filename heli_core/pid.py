@@ -32,12 +32,16 @@ POLE_GRID = {  # [rad/s]
     "yaw": (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0),
     "pitch": (8.0, 16.0, 24.0, 32.0),
 }
-# The rig version (profile "rig"): the same pole placement and grid search, on the rig campaign's
-# cost (docs/RESULTS.md: the worst over the four scenarios of RMSE + 0.01 IACS / T) under the
-# rotor limits and the 1 kHz sampling. Its pitch grid reaches lower: with rotors of 2.85 N the
-# search chose the grid's lowest pitch frequency (8 rad/s) when the grid stopped there.
+# The rig versions: the same pole placement and grid search, on the rig campaign's cost (the worst
+# over the profile's four scenarios of RMSE + 0.01 IACS / T) under the rotor limits and the 1 kHz
+# sampling. Its pitch grid reaches lower: with rotors of 2.85 N the search chose the grid's lowest
+# pitch frequency (8 rad/s) when the grid stopped there.
 RIG_POLE_GRID = dict(POLE_GRID, pitch=(2.0, 4.0, 6.0, 8.0, 12.0, 16.0))
-RIG_POLES = {"roll": 1.0, "yaw": 0.5, "pitch": 6.0}  # [rad/s], from tune_pole_frequencies(RIG_POLE_GRID)
+# profile rig_v1 (pid_rig_v1): tune_pole_frequencies(RIG_POLE_GRID) on that cost
+RIG_V1_POLES = {"roll": 1.0, "yaw": 0.5, "pitch": 6.0}  # [rad/s]
+# profile rig (rig v2, pid_rig): the same grid on that cost over the rig's scenarios, with the step
+# check (the worse of the plant step and half of it, + 1 beyond 1e-3): pid_tuning.rig_pid_problem()
+RIG_POLES = {"roll": 1.5, "yaw": 0.5, "pitch": 4.0}  # [rad/s]
 
 
 def pid_gains_by_pole_placement(omega_roll: float = DEFAULT_POLES["roll"],
@@ -56,7 +60,7 @@ PID_PRESET = pid_gains_by_pole_placement()
 
 
 def _pid_presets() -> dict[str, dict]:
-    """The PID presets of heli_core/data/presets: pid_baseline (paper) and pid_rig (rig)."""
+    """The PID presets of heli_core/data/presets: pid_baseline (paper), pid_rig (rig), pid_rig_v1."""
     from .preset_data import load_preset_files
 
     return {name: {"label": r["label"], "description": r["description"], "profile": r["profile"],
@@ -68,5 +72,6 @@ PID_PRESETS: dict[str, dict] = _pid_presets()
 
 
 def pid_preset_for(profile: str) -> str:
-    """The PID preset tuned for a model profile (pid_rig on the rig), else pid_baseline."""
+    """The PID preset tuned for a model profile (pid_rig on the rig, pid_rig_v1 on rig_v1), else
+    pid_baseline."""
     return next((name for name, p in PID_PRESETS.items() if p["profile"] == profile), "pid_baseline")

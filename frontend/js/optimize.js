@@ -141,6 +141,7 @@ export class OptimizeTab {
     const profile = profileByName($("#f-profile").value);
     this.options.setProfile(profile);
     $("#f-profile-hint").textContent = profile?.description || "";
+    if (this.cost) this.renderCost();  // the robust cost is over the profile's scenarios
   }
 
   /** Say what the job will minimize: the service's own sentence (POST /api/cost), the `cost`
@@ -156,7 +157,8 @@ export class OptimizeTab {
     this.costRequest?.abort();
     const controller = new AbortController();
     this.costRequest = controller;
-    api.post("api/cost", this.cost.values(), { signal: controller.signal }).then((answer) => {
+    const profile = encodeURIComponent($("#f-profile").value);
+    api.post(`api/cost?profile=${profile}`, this.cost.values(), { signal: controller.signal }).then((answer) => {
       if (this.costRequest === controller) summary.textContent = `Cost: ${answer.description}.`;
     }).catch((err) => {
       if (err.name === "AbortError" || this.costRequest !== controller) return;

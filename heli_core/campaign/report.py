@@ -8,7 +8,8 @@
     tables/table5_summary.csv   Table 5: best, mean, std, median, worst, elapsed per algorithm
     tables/table6_wilcoxon.csv  Table 6: the reference algorithm (MPSO) against each other one
     tables/table7_friedman.csv  Table 7: Friedman mean ranks, runs as blocks
-    tables/robustness.csv       every best on nominal, mass x0.5, mass x1.5, disturbance
+    tables/robustness.csv       every best on the profile's four scenarios (paper: nominal, mass x0.5,
+                                mass x1.5, disturbance)
     tables/step_check.csv       every best's cost at dt and dt/2
     fig8_rmse_evolution.html    Fig. 8: median (and mean) best-so-far RMSE per iteration, log y
     robustness_<scenario>.html  Figs. 4-7: best MPSO and best PSO beside the PID baseline
@@ -118,6 +119,7 @@ def compute_tables(config: CampaignConfig, runs: dict) -> dict[str, Any]:
     tables: dict[str, Any] = {"config": config.to_dict(), "runs_found": {a: len(by_alg[a]) for a in config.algorithms},
                               "diverged_cost": config.diverged_cost}
     tables["table5"] = [_table5_row(a, by_alg[a], tables["diverged_cost"], bests[a]["run"]) for a in algs]
+    tables["final_costs"] = {a: {str(rec["run"]): rec["best_cost"] for rec in by_alg[a]} for a in algs}
     tables["table2"] = {"parameters": list(PARAM_NAMES),
                         "bests": {a: {"run": bests[a]["run"], "seed": bests[a]["seed"], "rmse": bests[a]["best_cost"],
                                       "params": bests[a]["params"]} for a in algs}}
@@ -359,7 +361,8 @@ def _claims(config: CampaignConfig, tables: dict[str, Any], options: ReportOptio
         cases = [rob[(alg, s)] for s in config.scenarios if s != "nominal"]
         bounded = [c for c in cases if not c["diverged"]]
         angles = [max(c["max_abs_eps"], c["max_abs_psi"], c["max_abs_theta"]) for c in bounded]
-        out.append(f"**Best {label(alg)} under mass x0.5, mass x1.5 and the disturbances:** bounded (no divergence) "
+        under = ", ".join(get_scenario(s).label for s in config.scenarios if s != "nominal")
+        out.append(f"**Best {label(alg)} under {under}:** bounded (no divergence) "
                    f"in {count_phrase(len(bounded), len(cases), 'case')}; RMSE " + ", ".join(
                        f"{get_scenario(c['scenario']).label} {fmt_simulated(c)}" for c in cases)
                    + f" (nominal {fmt_simulated(rob[(alg, 'nominal')])})"
@@ -591,7 +594,8 @@ def _jsonable(value: Any) -> Any:
 
 def published_bests(config: CampaignConfig, tables: dict[str, Any]) -> dict[str, Any]:
     """Every algorithm's best (full precision) and the PID baseline, with their figures per
-    scenario: the data a document quotes and a test recomputes (tests/core/test_published.py)."""
+    scenario: the data a document quotes and a test recomputes (tests/core/test_published.py);
+    and every run's final cost ({algorithm: {run: cost}}), what Tables 5-7 are computed from."""
     rob: dict[str, dict[str, Any]] = {}
     for r in tables["robustness"]:
         rob.setdefault(r["controller"], {})[r["scenario"]] = {
@@ -604,7 +608,7 @@ def published_bests(config: CampaignConfig, tables: dict[str, Any]) -> dict[str,
                           "params": dict(zip(PID_PARAM_NAMES, PID_PRESETS[pid_name]["vector"].tolist())),
                           "metrics": rob["pid"]}
     return {"profile": config.profile, "options": config.options, "cost": config.cost_description,
-            "controllers": controllers}
+            "controllers": controllers, "final_costs": tables["final_costs"]}
 
 
 def robustness_figures(config: CampaignConfig, tables: dict[str, Any], results: dict) -> dict[str, go.Figure]:

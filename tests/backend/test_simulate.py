@@ -96,13 +96,13 @@ def test_a_robustness_sweep_is_heli_cores_sweep_of_the_resolved_controller(clien
     from heli_core.options import options_for_profile
     from heli_core.robustness import robustness_sweep
 
-    body = {"preset": "pid_rig", "profile": "rig", "scenario": "mass_half", "options": {"t_final": 2.0},
+    body = {"preset": "pid_rig", "profile": "rig", "scenario": "mass_1_1", "options": {"t_final": 2.0},
             "draws": 5, "seed": 4}
     response = client.http.post("/api/robustness", json=body)
     assert response.status_code == 200, response.text
     got = response.json()
     want = robustness_sweep("pid_rig", options_for_profile("rig", {"t_final": 2.0}), draws=5, seed=4,
-                            scenario="mass_half", controller="pid").to_dict()
+                            scenario="mass_1_1", controller="pid").to_dict()
     assert {k: got[k] for k in want} == want and got["controller"] == "pid"  # a PID preset implies the PID
     assert set(got["params"]) == set(PID_PARAM_NAMES)
     too_many = client.http.post("/api/robustness", json=body | {"draws": 10_000})

@@ -62,19 +62,19 @@ def test_a_reversed_rotor_gives_its_share_and_a_factor_of_one_is_the_plain_clip(
 
 
 def test_on_one_way_rotors_collective_first_never_turns_u1_against_the_demand():
-    """The rig profile's rig_mpso with rotors that cannot push (F_min = 0): clipped one by one,
+    """The rig profile's rig_v1_mpso with rotors that cannot push (F_min = 0): clipped one by one,
     the applied u1 runs against a demand beyond the hover thrust; allocated collective first, never."""
     one_way = {"rotor_thrust_min": 0.0, "t_final": 6.0}
     against = {}
     for allocation in ("per_rotor", "collective_first"):
-        res = simulate("rig_mpso", "disturbance", options_for_profile("rig_v1", one_way | {"rotor_allocation": allocation}))
+        res = simulate("rig_v1_mpso", "disturbance", options_for_profile("rig_v1", one_way | {"rotor_allocation": allocation}))
         demand, applied = res.series["u1"], res.series["u1_applied"]
         against[allocation] = int(np.sum(np.sign(applied) * np.sign(demand) < 0))
         assert np.all(res.series["F_f"] >= 0) and np.all(res.series["F_b"] >= 0)
     assert against["per_rotor"] > 0 and against["collective_first"] == 0, against
 
 
-@pytest.mark.parametrize("controller, params", [("pid", "pid_rig"), ("fuzzy", SMOOTH)], ids=["pid", "fuzzy"])
+@pytest.mark.parametrize("controller, params", [("pid", "pid_rig_v1"), ("fuzzy", SMOOTH)], ids=["pid", "fuzzy"])
 def test_the_sampled_kernel_agrees_with_the_reference_with_the_new_actuators(controller, params):
     options = options_for_profile("rig_v1", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0,
                                           "rotor_thrust_min": -1.0, "rotor_allocation": "collective_first",

@@ -24,12 +24,12 @@ def _weights(res, axis: str = "eps") -> np.ndarray:
 
 def test_leakage_bounds_the_roll_weights_on_an_unreachable_target_and_costs_tracking_on_a_reachable_one():
     unreachable = {"reference_amplitude_roll": 1.0}  # beyond the rig's 30 deg stop
-    wound = simulate("rig_mpso", "nominal", options_for_profile("rig_v1", unreachable))
-    leaky = simulate("rig_mpso", "nominal", options_for_profile("rig_v1", unreachable | {"adaptation_leakage": 0.1}))
+    wound = simulate("rig_v1_mpso", "nominal", options_for_profile("rig_v1", unreachable))
+    leaky = simulate("rig_v1_mpso", "nominal", options_for_profile("rig_v1", unreachable | {"adaptation_leakage": 0.1}))
     assert np.max(np.abs(_weights(leaky))) < 0.6 * np.max(np.abs(_weights(wound)))
     assert not leaky.diverged
-    plain = simulate("rig_mpso", "nominal", options_for_profile("rig_v1"))
-    costly = simulate("rig_mpso", "nominal", options_for_profile("rig_v1", {"adaptation_leakage": 0.1}))
+    plain = simulate("rig_v1_mpso", "nominal", options_for_profile("rig_v1"))
+    costly = simulate("rig_v1_mpso", "nominal", options_for_profile("rig_v1", {"adaptation_leakage": 0.1}))
     assert costly.rmse > plain.rmse  # tuned without leakage: re-tune with it
 
 

@@ -18,7 +18,7 @@ UNREACHABLE_ROLL = {"reference_amplitude_roll": 1.0}  # 1 rad: beyond the rig's 
 
 
 def _run(scenario="nominal", **options):
-    return simulate("pid_rig", scenario, options_for_profile("rig_v1", options), controller="pid")
+    return simulate("pid_rig_v1", scenario, options_for_profile("rig_v1", options), controller="pid")
 
 
 @pytest.mark.parametrize("scenario", ["nominal", "disturbance"])
@@ -47,8 +47,8 @@ def test_the_derivative_on_the_measurement_takes_out_the_kick_of_the_reference()
 def test_the_sampled_kernel_agrees_with_the_reference_with_both_pid_options(scenario):
     options = options_for_profile("rig_v1", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0,
                                           "pid_derivative": "measurement", "pid_anti_windup": "conditional"})
-    fast = simulate("pid_rig", scenario, options, controller="pid")
-    slow = reference_simulate_sampled("pid_rig", scenario, options, controller="pid")
+    fast = simulate("pid_rig_v1", scenario, options, controller="pid")
+    slow = reference_simulate_sampled("pid_rig_v1", scenario, options, controller="pid")
     for name in ("eps", "theta", "psi", "F_f", "F_b", "u1", "u2"):
         assert np.max(np.abs(fast.series[name] - slow["series"][name])) < 1e-8, name
     assert fast.rmse == pytest.approx(slow["rmse"], abs=1e-10)

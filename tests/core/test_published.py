@@ -18,6 +18,7 @@ import pytest
 
 from heli_core.options import options_for_profile, profile_scenarios
 from heli_core.preset_data import load_preset_files
+from heli_core.pid_tuning import RIG_STEP_TOLERANCE
 from heli_core.preset_figures import preset_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -75,6 +76,12 @@ def test_published_rig_controllers_are_ones_a_rig_could_fly(name):
     for scenario, m in record["metrics"].items():
         assert not m["diverged"], f"{name} diverges in {scenario}"
         assert m["rmse"] < 1.0, f"{name} does not track in {scenario}"
-    nominal = record["metrics"]["nominal"]
-    assert abs(nominal["rmse_refined"] - nominal["rmse"]) < 1e-6
+    metrics = record["metrics"].values()
+    if limits.sensing == "exact":  # a smooth loop: the step leaves it alone
+        nominal = record["metrics"]["nominal"]
+        assert abs(nominal["rmse_refined"] - nominal["rmse"]) < 1e-6
+    else:  # encoders: a count flips a sample earlier or later, so only the cost is held to the search's 1e-3
+        worst, worst_refined = max(m["rmse"] for m in metrics), max(m["rmse_refined"] for m in metrics)
+        assert abs(worst_refined - worst) < RIG_STEP_TOLERANCE
+        assert all(abs(m["rmse_refined"] - m["rmse"]) < 0.01 * m["rmse"] for m in metrics)
     assert limits.rotor_limits and limits.rotor_thrust_max < 3.0

@@ -50,7 +50,7 @@ def test_the_paper_profile_reproduces_the_numbers_from_before_the_rig_options():
         assert (res.rmse, res.iacs, res.diverged, res.t_end) == (rmse, iacs, diverged, t_end), key
 
 
-@pytest.mark.parametrize("case", [("pid_rig", "pid", "nominal"), ("pid_rig", "pid", EARLY_STEPS),
+@pytest.mark.parametrize("case", [("pid_rig_v1", "pid", "nominal"), ("pid_rig_v1", "pid", EARLY_STEPS),
                                   (SMOOTH, "fuzzy", "nominal"), (SMOOTH, "fuzzy", EARLY_STEPS)],
                          ids=["pid-nominal", "pid-steps", "fuzzy-nominal", "fuzzy-steps"])
 def test_the_sampled_kernel_agrees_with_a_plain_sampled_reference(case):
@@ -103,7 +103,7 @@ def test_holding_level_needs_the_hover_thrust_of_the_gravity_sign(sign, expected
     assert math.copysign(1.0, hover) == expected and abs(hover) == pytest.approx(0.93, abs=0.01)
     options = ModelOptions(gravity_sign=sign, reference_amplitude_roll=0.0, reference_amplitude_yaw=0.0,
                            controller_rate_hz=1000.0)
-    res = simulate("pid_rig", "nominal", options, controller="pid")
+    res = simulate("pid_rig_v1", "nominal", options, controller="pid")
     assert res.series["u1"][-1] == pytest.approx(hover, rel=1e-3)
     assert abs(res.series["eps"][-1]) < 1e-4
 
@@ -118,8 +118,8 @@ def test_reference_amplitudes_scale_each_axis():
 
 def test_doubling_the_plant_substeps_barely_moves_a_smooth_sampled_loop():
     options = options_for_profile("rig_v1")
-    base = simulate("pid_rig", "nominal", options, controller="pid", max_points=2)
-    finer = simulate("pid_rig", "nominal", options.refined(), controller="pid", max_points=2)
+    base = simulate("pid_rig_v1", "nominal", options, controller="pid", max_points=2)
+    finer = simulate("pid_rig_v1", "nominal", options.refined(), controller="pid", max_points=2)
     assert options.refined().plant_substeps == 2 * options.plant_substeps
     assert abs(finer.rmse - base.rmse) < 1e-6
 
@@ -197,7 +197,7 @@ def test_a_torque_step_acts_over_a_plant_substep_when_it_starts_before_the_subst
     0.6 ms in only from the next substep, and any start before the midpoint is the same run."""
     options = options_for_profile("rig_v1", {"t_final": 2.0})
     assert options.sampled and options.plant_substeps == 1 and options.disturbance_channel == "torque"
-    early, before_mid, after_mid = (simulate("rig_mpso", _roll_step_at(s), options, max_points=2)
+    early, before_mid, after_mid = (simulate("rig_v1_mpso", _roll_step_at(s), options, max_points=2)
                                     for s in (1.0001, 1.0004, 1.0006))
     assert (early.rmse, early.iacs) == (before_mid.rmse, before_mid.iacs)
     assert before_mid.rmse != after_mid.rmse

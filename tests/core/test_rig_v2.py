@@ -5,15 +5,21 @@ read back from heli_core.scenarios."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from heli_core.campaign.config import CampaignConfig, upgrade_config
 from heli_core.cost import CostSpec
 from heli_core.options import PROFILES, options_for_profile, profile_of, profile_scenarios
 from heli_core.params import NOMINAL_PLANT
+from heli_core.preset_data import load_preset_files
+from heli_core.robustness import robustness_sweep
 from heli_core.scenarios import SCENARIOS
+from heli_core.simulate import simulate
 from heli_core.spec import OptimizationSpec, upgrade
 
 F_MAX = 0.1188 * 24.0  # [N] one rotor: K_f x 24 V (Quanser)
@@ -96,3 +102,47 @@ def test_what_was_stored_under_rig_before_v2_reads_back_as_rig_v1():
     assert upgrade(today)["profile"] == "rig"  # a spec of today keeps its rig
     assert upgrade_config({"format": 2, "profile": "rig"})["profile"] == "rig_v1"
     assert upgrade_config({"format": 3, "profile": "rig"})["profile"] == "rig"
+
+
+RIG_PRESETS = [name for name, r in load_preset_files().items() if r["profile"] == "rig"]
+ROBUSTNESS = Path(__file__).resolve().parents[2] / "docs" / "results" / "robustness"
+
+
+def _force_variation(res) -> float:
+    """[N/s] total variation of both propellers' forces over the run, / T."""
+    return float(sum(np.abs(np.diff(res.series[k])).sum() for k in ("F_f_rotor", "F_b_rotor")) / res.t_end)
+
+
+def test_both_kinds_of_controller_have_a_rig_v2_preset():
+    kinds = {load_preset_files()[name]["controller"] for name in RIG_PRESETS}
+    assert kinds == {"fuzzy", "pid"}, RIG_PRESETS
+
+
+@pytest.mark.parametrize("name", RIG_PRESETS)
+@pytest.mark.parametrize("scenario", profile_scenarios("rig"))
+def test_a_rig_preset_flies_every_rig_scenario_as_the_rig_would(name, scenario):
+    """Bounded; forces within the rotors' limits; the controller read encoder counts; the applied
+    collective thrust never opposes a demand above the hover thrust; the propellers do not chatter."""
+    record = load_preset_files()[name]
+    options = options_for_profile("rig")
+    res = simulate(record["params"], scenario, options, controller=record["controller"])
+    assert not res.diverged and res.t_end == options.t_final
+    for force in ("F_f", "F_b", "F_f_rotor", "F_b_rotor"):
+        assert np.all(np.abs(res.series[force]) <= options.rotor_thrust_max + 1e-12), force
+    for angle, counts in (("eps", 4096), ("theta", 4096), ("psi", 8192)):
+        steps = res.series[f"{angle}_measured"] / (2 * math.pi / counts)
+        assert np.max(np.abs(steps - np.round(steps))) < 1e-6, angle  # on the encoder grid
+        assert np.any(res.series[f"{angle}_measured"] != res.series[angle]), angle  # and not the true angle
+    hover = NOMINAL_PLANT.scaled(SCENARIOS[scenario].mass_scale, options.mass_model, options.gravity_sign).hover_thrust
+    above = res.series["u1"] > max(hover, 0.0)
+    assert above.any() and np.all(res.series["u1_applied"][above] > 0)
+    assert _force_variation(res) <= 200.0
+
+
+@pytest.mark.parametrize("name", RIG_PRESETS)
+def test_a_rig_presets_published_sweep_is_what_the_sweep_gives_and_holds_95_percent(name):
+    record = load_preset_files()[name]
+    stored = json.loads((ROBUSTNESS / f"{name}-nominal-200-seed0.json").read_text())
+    sweep = robustness_sweep(name, options_for_profile("rig"), draws=200, seed=0, controller=record["controller"])
+    assert sweep.to_dict() == stored
+    assert sweep.bounded_fraction >= 0.95

@@ -35,14 +35,14 @@ def test_draws_are_seeded_and_within_their_ranges():
 
 def test_a_draw_is_the_simulation_of_its_options_and_its_scaled_mass():
     draw = draw_variations(1, 3)[0]
-    done = run_draw("pid_rig", draw, SHORT_RIG, "mass_1_5", controller="pid")
+    done = run_draw("pid_rig_v1", draw, SHORT_RIG, "mass_1_5", controller="pid")
     options = draw.options(SHORT_RIG)
     assert (options.rotor_gain_front, options.motor_time_constant) == (draw.rotor_gain_front, draw.motor_time_constant)
     assert options.sensing == ("encoders" if draw.encoders else "exact")
     scen = get_scenario("mass_1_5")
     from heli_core.scenarios import Scenario
 
-    same = simulate("pid_rig", Scenario("x", "", "", mass_scale=1.5 * draw.mass_scale), options, controller="pid")
+    same = simulate("pid_rig_v1", Scenario("x", "", "", mass_scale=1.5 * draw.mass_scale), options, controller="pid")
     assert done.rmse == same.rmse and done.bounded == (not same.diverged) and scen.mass_scale == 1.5
     forces = same.series["F_f_rotor"], same.series["F_b_rotor"]
     assert done.force_variation == pytest.approx(sum(np.abs(np.diff(f)).sum() for f in forces) / same.t_end)
@@ -50,7 +50,7 @@ def test_a_draw_is_the_simulation_of_its_options_and_its_scaled_mass():
 
 def test_the_summary_is_the_draws():
     seen = []
-    sweep = robustness_sweep("pid_rig", SHORT_RIG, draws=6, seed=1, controller="pid",
+    sweep = robustness_sweep("pid_rig_v1", SHORT_RIG, draws=6, seed=1, controller="pid",
                              progress=lambda done, total: seen.append((done, total)))
     assert seen == [(i, 6) for i in range(1, 7)]
     assert sweep.bounded_fraction == sum(d.bounded for d in sweep.draws) / 6
@@ -62,8 +62,8 @@ def test_the_summary_is_the_draws():
 def test_a_sweep_without_variation_is_the_plain_run():
     fixed = Ranges(mass_scale=(1.0, 1.0), rotor_gain=(1.0, 1.0), reverse_thrust_factor=(1.0, 1.0),
                    motor_time_constant=(0.0, 0.0), encoders=0.0)
-    sweep = robustness_sweep("pid_rig", SHORT_RIG, draws=2, seed=0, controller="pid", ranges=fixed)
-    plain = simulate("pid_rig", "nominal", SHORT_RIG, controller="pid")
+    sweep = robustness_sweep("pid_rig_v1", SHORT_RIG, draws=2, seed=0, controller="pid", ranges=fixed)
+    plain = simulate("pid_rig_v1", "nominal", SHORT_RIG, controller="pid")
     assert all(d.rmse == plain.rmse for d in sweep.draws)
 
 
@@ -72,20 +72,20 @@ def test_a_sweep_without_variation_is_the_plain_run():
                                            ({"ranges": Ranges(encoders=1.5)}, "encoders")])
 def test_bad_settings_name_their_field(kwargs, field):
     with pytest.raises(RobustnessError) as err:
-        robustness_sweep("pid_rig", SHORT_RIG, **({"draws": 1} | kwargs))
+        robustness_sweep("pid_rig_v1", SHORT_RIG, **({"draws": 1} | kwargs))
     assert err.value.field == field
 
 
 def test_the_command_prints_the_summary_writes_the_draws_and_refuses_bad_input(tmp_path, capsys):
     out = tmp_path / "sweep.json"
-    assert main(["robustness", "--preset", "pid_rig", "--draws", "4", "--seed", "2", "--option", "t_final=2",
+    assert main(["robustness", "--preset", "pid_rig_v1", "--draws", "4", "--seed", "2", "--option", "t_final=2",
                  "--json", str(out)]) == 0
     captured = capsys.readouterr()
     assert "bounded" in captured.out and "4 draws (seed 2)" in captured.out and "[" in captured.err  # the bar
     data = json.loads(out.read_text())
     assert len(data["draws"]) == 4 and 0.0 <= data["bounded_fraction"] <= 1.0
     assert [Draw(**{k: v for k, v in d.items()}).index for d in data["draws"]] == [0, 1, 2, 3]
-    assert main(["robustness", "--preset", "pid_rig", "--draws", "0", "--quiet"]) == 2
+    assert main(["robustness", "--preset", "pid_rig_v1", "--draws", "0", "--quiet"]) == 2
     assert "draws: must be an integer from 1" in capsys.readouterr().err
     assert main(["robustness", "--preset", "nope", "--quiet"]) == 2
     assert "preset: unknown preset" in capsys.readouterr().err
@@ -94,7 +94,7 @@ def test_the_command_prints_the_summary_writes_the_draws_and_refuses_bad_input(t
 RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "robustness"
 
 
-@pytest.mark.parametrize("preset, controller", [("rig_mpso", "fuzzy"), ("pid_rig", "pid")])
+@pytest.mark.parametrize("preset, controller", [("rig_v1_mpso", "fuzzy"), ("pid_rig_v1", "pid")])
 def test_the_published_sweeps_are_what_the_sweep_gives_and_fall_short_of_rig_v2s_95_percent(preset, controller):
     """docs/MODEL.md, "Robustness sweep": today's rig controllers on 200 draws, recomputed."""
     stored = json.loads((RESULTS / f"{preset}-nominal-200-seed0.json").read_text())

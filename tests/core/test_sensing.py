@@ -22,7 +22,7 @@ FILTERED = {"sensing": "encoders", "rate_estimate": "filtered_derivative"}
 
 def test_the_controller_reads_angles_on_the_encoder_grid_and_the_record_keeps_the_true_ones():
     options = options_for_profile("rig_v1", ENCODERS)
-    res = simulate("rig_mpso", "nominal", options)
+    res = simulate("rig_v1_mpso", "nominal", options)
     for name, counts in (("eps", 4096), ("theta", 4096), ("psi", 8192)):
         quantum = 2 * math.pi / counts
         measured, true = res.series[f"{name}_measured"], res.series[name]
@@ -31,18 +31,18 @@ def test_the_controller_reads_angles_on_the_encoder_grid_and_the_record_keeps_th
         assert np.max(np.abs(measured - true)) <= 0.5 * quantum + 1e-12, name  # the nearest count
         off_grid = np.abs(true / quantum - np.round(true / quantum))
         assert np.mean(off_grid > 1e-3) > 0.5, name  # the plant's own angles are not on it
-    exact = simulate("rig_mpso", "nominal", options_for_profile("rig_v1"))
+    exact = simulate("rig_v1_mpso", "nominal", options_for_profile("rig_v1"))
     assert np.array_equal(exact.series["eps_measured"], exact.series["eps"])  # exact sensing: the same
 
 
 def test_the_rmse_is_on_the_true_angles():
-    res = simulate("pid_rig", "nominal", options_for_profile("rig_v1", FILTERED), controller="pid")
+    res = simulate("pid_rig_v1", "nominal", options_for_profile("rig_v1", FILTERED), controller="pid")
     true_errors = res.series["e_eps"] ** 2 + res.series["e_theta"] ** 2 + res.series["e_psi"] ** 2
     assert res.rmse == pytest.approx(math.sqrt(np.mean(true_errors)), rel=1e-12)
     assert np.allclose(res.series["e_eps"], res.series["eps"] - res.series["eps_d"], atol=1e-12)
 
 
-@pytest.mark.parametrize("preset, controller", [("rig_mpso", "fuzzy"), ("pid_rig", "pid")])
+@pytest.mark.parametrize("preset, controller", [("rig_v1_mpso", "fuzzy"), ("pid_rig_v1", "pid")])
 def test_the_published_rig_controllers_track_worse_once_the_rates_are_estimated(preset, controller):
     """docs/MODEL.md, "Sensing": the figures quoted there, in their direction."""
     exact = simulate(preset, "nominal", options_for_profile("rig_v1"), controller=controller)
@@ -51,7 +51,7 @@ def test_the_published_rig_controllers_track_worse_once_the_rates_are_estimated(
     assert sensed.actuators.saturated_front > exact.actuators.saturated_front
 
 
-@pytest.mark.parametrize("controller, params", [("pid", "pid_rig"), ("fuzzy", SMOOTH)], ids=["pid", "fuzzy"])
+@pytest.mark.parametrize("controller, params", [("pid", "pid_rig_v1"), ("fuzzy", SMOOTH)], ids=["pid", "fuzzy"])
 def test_the_sampled_kernel_agrees_with_the_reference_with_sensing(controller, params):
     options = options_for_profile("rig_v1", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0} | FILTERED)
     fast = simulate(params, "nominal", options, controller=controller)

@@ -165,10 +165,11 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     page.check("#f-step-check")
     page.fill("#f-step-tolerance", "0.05")
     # the form shows the service's own sentence (POST /api/cost), the one the job will carry
-    expected = api.post("api/cost", json={"scenario": "nominal", "robust": True, "robust_aggregate": "worst",
-                                          "effort_weight": 0.5, "step_check": True,
-                                          "step_tolerance": 0.05}).json()["description"]
-    assert "worst over nominal, mass_half" in expected and "differ by more than 0.05" in expected
+    expected = api.post("api/cost", params={"profile": rig_profile["name"]},
+                        json={"scenario": "nominal", "robust": True, "robust_aggregate": "worst", "effort_weight": 0.5,
+                              "step_check": True, "step_tolerance": 0.05}).json()["description"]
+    rig_cases = ", ".join(rig_profile["scenarios"])
+    assert f"worst over {rig_cases}" in expected and "differ by more than 0.05" in expected
     page.wait_for_function("(text) => document.querySelector('#f-cost-summary').textContent === text",
                            arg=f"Cost: {expected}.")
     page.click("#start-job")
@@ -185,3 +186,26 @@ def test_the_job_form_sends_the_profile_and_the_cost_options(page, api, console)
     page.wait_for_selector(f"#job-row-{job_id}[data-status=completed]")
     assert job["cost"] in page.inner_text(f"#job-row-{job_id} .job-cost")
     assert job["cost"] == expected  # what the form said before the job existed
+
+
+def test_the_scenario_list_puts_the_profiles_own_first_and_says_their_magnitudes(page, api):
+    open_dashboard(page, "tune")
+    page.wait_for_function("() => window.__heliTiming.draws >= 1")
+    groups = "Array.from(document.querySelectorAll('#t-scenario optgroup')).map((g) => " \
+             "[g.label, Array.from(g.querySelectorAll('option')).map((o) => o.value)])"
+    for profile in api.get("api/profiles").json():
+        page.select_option("#t-profile", profile["name"])
+        own, *rest = page.evaluate(groups)
+        assert own == [f"{profile['label']} scenarios", profile["scenarios"]]
+        listed = own[1] + [name for _, names in rest for name in names]
+        assert sorted(listed) == sorted(s["name"] for s in api.get("api/scenarios").json())
+    page.select_option("#t-profile", "rig")
+    page.select_option("#t-scenario", "disturbance_rig")
+    rig_steps = next(s for s in api.get("api/scenarios", params={"profile": "rig"}).json()
+                     if s["name"] == "disturbance_rig")["disturbances"]
+    about = page.inner_text("#t-scenario-about")
+    assert all(f"{d['magnitude']:.3f}" in about for d in rig_steps) and "N m" in about
+    page.select_option("#t-profile", "paper")  # the chosen scenario stays chosen under another profile
+    assert page.input_value("#t-scenario") == "disturbance_rig"
+    page.select_option("#t-scenario", "mass_1_5")
+    assert "x1.5" in page.inner_text("#t-scenario-about")
