@@ -87,6 +87,8 @@ OPTION_LABELS: dict[str, str] = {
     "encoder_counts_pitch": "Pitch encoder counts",
     "encoder_counts_travel": "Travel encoder counts",
     "rate_estimate": "Rate estimate",
+    "measurement_noise": "Measurement noise",
+    "noise_seed": "Noise seed",
     "rate_filter_bandwidth": "Rate filter bandwidth",
     "controller_rate_hz": "Controller sampling rate",
     "plant_substeps": "Plant substeps per sample",
@@ -202,6 +204,13 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("rate_filter_bandwidth", "float", 100.0,
                "[rad/s] w of the rate estimate's filtered derivative.", "eq. 10 (sensing)",
                low=1.0, high=10000.0),
+    OptionSpec("measurement_noise", "float", 0.0,
+               "[rad] standard deviation of zero-mean noise on each angle the sampled controller reads, "
+               "added before the encoder's rounding (vibration, encoder jitter); the same draws for every "
+               "candidate, sample by sample (noise_seed); 0: none. Needs a sampled controller.",
+               "eqs. 4-18 (sensing, rig v2)", low=0.0, high=0.1),
+    OptionSpec("noise_seed", "int", 0, "The measurement noise's seed: the same seed, the same noise.",
+               "eqs. 4-18 (sensing)", low=0, high=2**31 - 1),
     OptionSpec("controller_rate_hz", "float", 0.0,
                "[Hz] sample rate of a digital controller that holds u1, u2 between samples (zero-order "
                "hold); 0 = continuous-time controller integrated with the plant.",
@@ -264,6 +273,8 @@ class ModelOptions:
     encoder_counts_travel: int = 8192
     rate_estimate: str = "exact"
     rate_filter_bandwidth: float = 100.0
+    measurement_noise: float = 0.0
+    noise_seed: int = 0
     controller_rate_hz: float = 0.0
     plant_substeps: int = 1
     reference_amplitude_roll: float = 1.0
@@ -278,6 +289,9 @@ class ModelOptions:
         for name in ("sensing", "rate_estimate"):
             if getattr(self, name) != "exact" and not self.sampled:
                 raise OptionError(name, f"{getattr(self, name)} needs a sampled controller (controller_rate_hz > 0)")
+        if self.measurement_noise > 0.0 and not self.sampled:
+            raise OptionError("measurement_noise", "noise on the readings needs a sampled controller "
+                                                   "(controller_rate_hz > 0)")
         if self.motor_time_constant > 0.0 and not self.sampled:
             raise OptionError("motor_time_constant", "a motor lag needs a sampled controller (controller_rate_hz > 0)")
         if self.rate_estimate != "exact" and self.rate_filter_bandwidth * self.step >= 2.0:

@@ -24,6 +24,20 @@ from .scenarios import Scenario, get_scenario
 from .simulate import ROLL_LIMITS_DEG, resolve_params
 
 
+_MASK64 = (1 << 64) - 1
+
+
+def noise_sample(seed: int, k: int, axis: int) -> float:
+    """kernel.loop.noise_sample written with Python integers: splitmix64 of (seed, k, axis), four
+    16-bit uniforms, their centred and scaled sum."""
+    z = (seed * (1 << 32) + k * 4 + axis + 0x9E3779B97F4A7C15) & _MASK64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+    z ^= z >> 31
+    total = sum((((z >> (16 * i)) & 0xFFFF) + 0.5) / 65536.0 for i in range(4))
+    return (total - 2.0) * math.sqrt(3.0)
+
+
 def _lyapunov(kp: float, kd: float, q: float) -> tuple[float, float]:
     from scipy.linalg import solve_continuous_lyapunov
 
@@ -289,9 +303,11 @@ def reference_simulate_sampled(params, scenario: str | Scenario = "nominal", opt
         t = k * ts
         ym = y.copy()  # what the controller reads
         for axis, (angle, rate) in enumerate(((0, 1), (2, 3), (4, 5))):
+            if options.measurement_noise > 0.0:
+                ym[angle] = y[angle] + options.measurement_noise * noise_sample(options.noise_seed, k, axis)
             if options.sensing == "encoders":
                 quantum = 2.0 * math.pi / counts[axis]
-                ym[angle] = math.floor(y[angle] / quantum + 0.5) * quantum
+                ym[angle] = math.floor(ym[angle] / quantum + 0.5) * quantum
             if options.rate_estimate == "filtered_derivative":
                 ym[rate] = w * (ym[angle] - rates[axis])
         sig, dy = loop.signals_and_derivative(t, ym)

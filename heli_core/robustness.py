@@ -1,8 +1,8 @@
 """A robustness sweep: one controller on many draws of the rig's uncertain parts (issue 25, item 6).
 
 Each draw perturbs what a real rig does not know exactly: the body's mass (a scale of the mass
-scenario's kind), each propeller's K_f, the reverse-thrust factor, the motor lag and whether the
-angles come from the encoders; the controller stays as tuned. Per draw: RMSE, IACS, bounded,
+scenario's kind), each propeller's K_f, the reverse-thrust factor, the motor lag, whether the
+angles come from the encoders and the noise on the angles read; the controller stays as tuned. Per draw: RMSE, IACS, bounded,
 the fraction of samples a rotor was saturated, and the total variation of the propellers' forces
 per second (N/s: how much the control chatters). The summary: the fraction bounded and the RMSE
 quantiles of the bounded draws. Draws are seeded: the same seed gives the same sweep.
@@ -38,9 +38,12 @@ class Ranges:
     reverse_thrust_factor: tuple[float, float] = (0.5, 1.0)
     motor_time_constant: tuple[float, float] = (0.0, 0.05)  # [s]
     encoders: float = 0.5  # needs a sampled controller; ignored (never on) for a continuous one
+    # [rad] std of the noise on the angles read (about 1.3 counts of a 4096-count encoder at most);
+    # drawn from a second Generator, so the other parts' draws stay those of a sweep without it
+    measurement_noise: tuple[float, float] = (0.0, 0.002)
 
     def check(self) -> "Ranges":
-        for name in ("mass_scale", "rotor_gain", "reverse_thrust_factor", "motor_time_constant"):
+        for name in ("mass_scale", "rotor_gain", "reverse_thrust_factor", "motor_time_constant", "measurement_noise"):
             low, high = getattr(self, name)
             if not low <= high:
                 raise RobustnessError(name, f"low must not exceed high, got [{low:g}, {high:g}]")
@@ -60,6 +63,7 @@ class Draw:
     reverse_thrust_factor: float
     motor_time_constant: float
     encoders: bool
+    measurement_noise: float = 0.0  # [rad], seeded by the draw's index (noise_seed)
     rmse: float = float("nan")
     iacs: float = float("nan")
     bounded: bool = False
@@ -73,6 +77,8 @@ class Draw:
         if base.sampled:
             changes["motor_time_constant"] = self.motor_time_constant
             changes["sensing"] = "encoders" if self.encoders else "exact"
+            changes["measurement_noise"] = self.measurement_noise
+            changes["noise_seed"] = self.index
         return replace(base, **changes)
 
 
@@ -95,13 +101,15 @@ class Sweep:
 
 
 def draw_variations(draws: int, seed: int, ranges: Ranges = Ranges()) -> list[Draw]:
-    """``draws`` seeded draws (one numpy Generator, the parts drawn in a fixed order per draw)."""
+    """``draws`` seeded draws (one numpy Generator, the parts drawn in a fixed order per draw; the
+    noise levels from a second one, seeded from the same seed)."""
     if isinstance(draws, bool) or not isinstance(draws, int) or not 1 <= draws <= MAX_DRAWS:
         raise RobustnessError("draws", f"must be an integer from 1 to {MAX_DRAWS}, got {draws!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise RobustnessError("seed", f"must be an integer of at least 0, got {seed!r}")
     ranges = ranges.check()
     rng = np.random.default_rng(seed)
+    noise_rng = np.random.default_rng([seed, 1])
     out = []
     for index in range(draws):
         out.append(Draw(index=index, mass_scale=float(rng.uniform(*ranges.mass_scale)),
@@ -109,7 +117,8 @@ def draw_variations(draws: int, seed: int, ranges: Ranges = Ranges()) -> list[Dr
                         rotor_gain_back=float(rng.uniform(*ranges.rotor_gain)),
                         reverse_thrust_factor=float(rng.uniform(*ranges.reverse_thrust_factor)),
                         motor_time_constant=float(rng.uniform(*ranges.motor_time_constant)),
-                        encoders=bool(rng.uniform() < ranges.encoders)))
+                        encoders=bool(rng.uniform() < ranges.encoders),
+                        measurement_noise=float(noise_rng.uniform(*ranges.measurement_noise))))
     return out
 
 

@@ -100,6 +100,8 @@ def pack(scenario: str | Scenario = "nominal", options: ModelOptions | None = No
     opt[K.OPT_RATE_FILTERED] = 1.0 if options.rate_estimate == "filtered_derivative" else 0.0
     opt[K.OPT_RATE_BW] = options.rate_filter_bandwidth
     opt[K.OPT_LEAKAGE] = options.adaptation_leakage
+    opt[K.OPT_NOISE] = options.measurement_noise
+    opt[K.OPT_NOISE_SEED] = float(options.noise_seed)
     opt[K.OPT_GAIN_FRONT] = options.rotor_gain_front
     opt[K.OPT_GAIN_BACK] = options.rotor_gain_back
     if options.motor_time_constant > 0.0:

@@ -170,8 +170,9 @@ def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
                         help=f"one of {all_preset_names()} (default {DEFAULT_PRESET})")
     source.add_argument("--params", help="JSON file {name: value} with the 25 parameters")
     sim.add_argument("--scenario", default="nominal",
-                     help="the test case (default nominal): " + "; ".join(
-                         f"{name}: {scenario.description.rstrip('.')}" for name, scenario in SCENARIOS.items()))
+                     help="the test case (default nominal): " + "; ".join(  # argparse formats help with %
+                         f"{name}: {scenario.description.rstrip('.')}".replace("%", "%%")
+                         for name, scenario in SCENARIOS.items()))
     sim.add_argument("--profile", default=None,
                      help=f"model profile, one of {list(PROFILES)} (default: the preset's own, {DEFAULT_PROFILE} for "
                           "--params); --option overrides it")

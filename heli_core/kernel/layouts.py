@@ -56,7 +56,9 @@ OPT_LAG_FULL = 36
 OPT_GAIN_FRONT = 37  # the front and back propellers' force multipliers (rotor_gain_front, rotor_gain_back)
 OPT_GAIN_BACK = 38
 OPT_LEAKAGE = 39  # [1/s] sigma of the adaptation law's sigma-modification (adaptation_leakage)
-OPT_SIZE = 40
+OPT_NOISE = 40  # [rad] std of the noise on each angle the sampled controller reads (measurement_noise)
+OPT_NOISE_SEED = 41  # its seed (noise_seed), a whole number stored as a float
+OPT_SIZE = 42
 
 CONTROLLER_FUZZY = 0
 CONTROLLER_PID = 1

@@ -12,7 +12,7 @@ from numba import njit, prange
 
 from .layouts import (
     C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, N_RULES, N_SIG, N_STATE_FUZZY, N_STATE_PID, OPT_CONTROLLER,
-    OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
+    OPT_ALLOCATION, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_NOISE, OPT_NOISE_SEED, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX, OPT_F_MIN,
     OPT_FILTER_BW, OPT_GAIN_BACK, OPT_GAIN_FRONT, OPT_K_ROLE, OPT_LEAKAGE, OPT_LYAP_Q, OPT_MOTOR_LAG, OPT_N_STEPS, OPT_PID_ANTI_WINDUP, OPT_PID_DERIVATIVE, OPT_PITCH_LIMIT, OPT_PITCH_RATE_FILTERED,
     OPT_REVERSE_FACTOR, OPT_RK4, OPT_ROTOR_LIMITS_ON, OPT_SAMPLED, OPT_SUBSTEPS, RES_COST, RES_DIVERGED, RES_IACS,
     RES_PEAK_BACK, RES_PEAK_FRONT, RES_ROWS, RES_SAMPLES, RES_SAT_BACK, RES_SAT_FRONT, RES_SIZE,
@@ -168,16 +168,47 @@ def quantized(angle: float, quantum: float) -> float:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def measure(y: np.ndarray, ym: np.ndarray, rates: np.ndarray, opt: np.ndarray, n_state: int) -> None:
-    """The state as the sampled controller reads it (sensing, rate_estimate): ym = y with the
-    angles encoder-quantized and the rates a filtered derivative of the measured angles,
-    w (angle_m - x), x the filter's states in ``rates`` (updated by update_rate_filters)."""
+def noise_sample(seed: float, k: int, axis: int) -> float:
+    """Zero-mean, unit-variance noise of sample k on one axis (0 elevation, 1 pitch, 2 travel):
+    splitmix64 of (seed, k, axis) cut into four 16-bit uniforms, their sum centred and scaled
+    (Irwin-Hall of order 4: within +-2 sqrt 3). Arithmetic only, so the scalar loop and every
+    lane of the population kernel draw the same numbers; the same for every candidate."""
+    x = np.uint64(seed) * np.uint64(4294967296) + np.uint64(k) * np.uint64(4) + np.uint64(axis)
+    z = x + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    total = 0.0
+    for i in range(4):
+        total += (float((z >> np.uint64(16 * i)) & np.uint64(0xFFFF)) + 0.5) / 65536.0
+    return (total - 2.0) * math.sqrt(3.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def read_angles(y: np.ndarray, ym: np.ndarray, opt: np.ndarray, k: int) -> None:
+    """The angles the controller reads at sample k: the true ones plus measurement_noise, then
+    rounded to the encoder's counts (sensing = encoders)."""
+    sigma = opt[OPT_NOISE]
+    if sigma > 0.0:
+        seed = opt[OPT_NOISE_SEED]
+        ym[Y_EPS] = y[Y_EPS] + sigma * noise_sample(seed, k, 0)
+        ym[Y_THETA] = y[Y_THETA] + sigma * noise_sample(seed, k, 1)
+        ym[Y_PSI] = y[Y_PSI] + sigma * noise_sample(seed, k, 2)
+    if opt[OPT_ENCODERS] > 0.5:
+        ym[Y_EPS] = quantized(ym[Y_EPS], opt[OPT_Q_EPS])
+        ym[Y_THETA] = quantized(ym[Y_THETA], opt[OPT_Q_THETA])
+        ym[Y_PSI] = quantized(ym[Y_PSI], opt[OPT_Q_PSI])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def measure(y: np.ndarray, ym: np.ndarray, rates: np.ndarray, opt: np.ndarray, n_state: int, k: int) -> None:
+    """The state as the sampled controller reads it at sample k (measurement_noise, sensing,
+    rate_estimate): ym = y with the angles as read_angles gives them and the rates a filtered
+    derivative of the measured angles, w (angle_m - x), x the filter's states in ``rates``
+    (updated by update_rate_filters)."""
     for j in range(n_state):
         ym[j] = y[j]
-    if opt[OPT_ENCODERS] > 0.5:
-        ym[Y_EPS] = quantized(y[Y_EPS], opt[OPT_Q_EPS])
-        ym[Y_THETA] = quantized(y[Y_THETA], opt[OPT_Q_THETA])
-        ym[Y_PSI] = quantized(y[Y_PSI], opt[OPT_Q_PSI])
+    read_angles(y, ym, opt, k)
     if opt[OPT_RATE_FILTERED] > 0.5:
         w = opt[OPT_RATE_BW]
         ym[Y_DEPS] = w * (ym[Y_EPS] - rates[0])
@@ -283,7 +314,7 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
     diverged = False
     t_end = n * dt
     rows = 0
-    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5)
+    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5 or opt[OPT_NOISE] > 0.0)
     rates = np.zeros(3)  # the rate filters' states (from rest, as the rig's encoders are zeroed)
     lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
     forces = np.zeros(2)  # the rotors' lagged forces (motor_time_constant): from rest, 0 N
@@ -292,7 +323,7 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
         # k1 holds the derivative at (t_k, y_k); for the sampled loop only its controller part
         # is used, and sig holds the signals the controller outputs at t_k
         if sensing:  # the controller reads the measured state (ytmp: unused by the sampled loop)
-            measure(y, ytmp, rates, opt, n_state)
+            measure(y, ytmp, rates, opt, n_state, k)
             closed_loop_rhs(t, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
             true_errors(sig, y, ytmp)
         else:

@@ -11,7 +11,7 @@ from numba import njit
 
 from .layouts import (
     C_CDE, C_CE, C_GAMMA_EP, C_GAMMA_T, C_P12, C_P22, COEF_FUZZY_SIZE, N_RULES, N_STATE_FUZZY,
-    OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA,
+    OPT_ALLOCATION, OPT_CONTROLLER, OPT_DIST_ANGLE, OPT_ENCODERS, OPT_NOISE, OPT_NOISE_SEED, OPT_Q_EPS, OPT_Q_PSI, OPT_Q_THETA,
     OPT_LAG_FULL, OPT_LAG_HALF, OPT_MOTOR_LAG, OPT_RATE_BW, OPT_RATE_FILTERED, OPT_DIVERGENCE_ANGLE, OPT_DT, OPT_EFFORT_WEIGHT, OPT_F_MAX,
     OPT_F_MIN, OPT_FILTER_BW, OPT_GAIN_BACK, OPT_GAIN_FRONT, OPT_K_ROLE, OPT_LEAKAGE, OPT_LYAP_Q, OPT_N_STEPS, OPT_PITCH_LIMIT,
     OPT_PITCH_RATE_FILTERED, OPT_RK4, OPT_ROLL_HIGH, OPT_ROLL_LIMIT_ON, OPT_ROLL_LOW,
@@ -24,7 +24,7 @@ from .decoupling import floored_cos, pitch_reference_inline, thrust_sign, total_
 from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, pack_fuzzy_coef
 from .plant import accelerations_inline, plant_rk4, plant_rk4_lagged, rotor_forces
 from .scenario import disturbance_torques, reference, step_disturbances
-from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, quantized
+from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, noise_sample, quantized
 
 
 # --- the population, lane by lane ----------------------------------------------------------
@@ -356,7 +356,7 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     t_final = n_steps * dt
     weight = opt[OPT_EFFORT_WEIGHT]
     n = rows  # live lanes: 0..n-1
-    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5)
+    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5 or opt[OPT_NOISE] > 0.0)
     lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
     for k in range(n_steps + 1):
         width = _padded(n)  # lanes computed: the live ones and up to LANE_MULTIPLE - 1 more
@@ -364,7 +364,7 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
         sum_sq, iacs = sums[0], sums[1]
         e_eps, e_theta, e_psi = sig[L_E_EPS], sig[L_E_THETA], sig[L_E_PSI]
         if sensing:  # the controller reads the measured state (ytmp: unused by the sampled loop)
-            _measure_lanes(width, y, ytmp, rates, opt)
+            _measure_lanes(width, y, ytmp, rates, opt, k)
             _rhs_lanes(width, t, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
             for j in range(width):  # the cost's errors on the true angles (loop.true_errors)
                 e_eps[j] = e_eps[j] - (ytmp[Y_EPS, j] - y[Y_EPS, j])
@@ -437,16 +437,23 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _measure_lanes(n: int, y: np.ndarray, ym: np.ndarray, rates: np.ndarray, opt: np.ndarray) -> None:
-    """loop.measure for every lane: ym = y with the angles encoder-quantized and the rates
-    filtered derivatives of the measured angles."""
+def _measure_lanes(n: int, y: np.ndarray, ym: np.ndarray, rates: np.ndarray, opt: np.ndarray, k: int) -> None:
+    """loop.measure for every lane at sample k: ym = y with the angles as loop.read_angles reads
+    them (the same noise on every lane, then the encoder's counts) and the rates filtered
+    derivatives of the measured angles."""
     for r in range(N_STATE_FUZZY):
         for j in range(n):
             ym[r, j] = y[r, j]
+    sigma = opt[OPT_NOISE]
+    if sigma > 0.0:
+        for axis, a_row in ((0, Y_EPS), (1, Y_THETA), (2, Y_PSI)):
+            offset = sigma * noise_sample(opt[OPT_NOISE_SEED], k, axis)
+            for j in range(n):
+                ym[a_row, j] = y[a_row, j] + offset
     if opt[OPT_ENCODERS] > 0.5:
         for a_row, q in ((Y_EPS, opt[OPT_Q_EPS]), (Y_THETA, opt[OPT_Q_THETA]), (Y_PSI, opt[OPT_Q_PSI])):
             for j in range(n):
-                ym[a_row, j] = quantized(y[a_row, j], q)
+                ym[a_row, j] = quantized(ym[a_row, j], q)
     if opt[OPT_RATE_FILTERED] > 0.5:
         w = opt[OPT_RATE_BW]
         for a_row, r_row, f in ((Y_EPS, Y_DEPS, 0), (Y_THETA, Y_DTHETA, 1), (Y_PSI, Y_DPSI, 2)):

@@ -52,6 +52,8 @@ CASES = [
     ("rig", "disturbance", {"t_final": 6.0, "sensing": "encoders", "encoder_counts_pitch": 512}),
     ("rig", "nominal", {"motor_time_constant": 0.03, "plant_substeps": 2}),
     ("rig", "nominal", {"adaptation_leakage": 0.5}),
+    ("rig", "nominal", {"measurement_noise": 0.002, "noise_seed": 3}),
+    ("rig_v1", "disturbance", {"t_final": 6.0, "measurement_noise": 0.001}),
     ("paper", "nominal", {"adaptation_leakage": 0.2}),
 ]
 

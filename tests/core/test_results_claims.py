@@ -147,6 +147,14 @@ def claim_v2_sweeps() -> str:
             + (": both at or above the 95 % rig v2 asks" if held else ": not both at the 95 % rig v2 asks"))
 
 
+def claim_v2_lost_draws() -> str:
+    lost = [d for d in _sweep("rig_mpso")["draws"] if not d["bounded"]]
+    noise = sorted(1000 * d["measurement_noise"] for d in lost)
+    lag = sorted(1000 * d["motor_time_constant"] for d in lost)
+    return (f"`rig_mpso`'s {_count(len(lost))} lost draws combine {noise[0]:.1f}-{noise[-1]:.1f} mrad of noise "
+            f"with a {lag[0]:.0f}-{lag[-1]:.0f} ms motor")
+
+
 def claim_v2_sweep_tracking() -> str:
     fuzzy, pid = (_sweep(n)["rmse_quantiles"]["p50"] for n in ("rig_mpso", "pid_rig"))
     relation = "below" if pid < fuzzy else "not below"
@@ -169,7 +177,7 @@ def claim_v2_effort() -> str:
 
 
 CLAIMS = [claim_v1_pid_tracks_better, claim_v1_pid_below_on_j, claim_v2_all_bounded, claim_v2_pid_tracks_better,
-          claim_v2_pid_below_on_j, claim_v2_means, claim_v2_longer_mpso, claim_v2_sweeps, claim_v2_sweep_tracking,
+          claim_v2_pid_below_on_j, claim_v2_means, claim_v2_longer_mpso, claim_v2_sweeps, claim_v2_lost_draws, claim_v2_sweep_tracking,
           claim_v2_effort]
 
 

@@ -16,6 +16,8 @@ from heli_core.campaign.config import CampaignConfig, upgrade_config
 from heli_core.cost import CostSpec
 from heli_core.options import PROFILES, options_for_profile, profile_of, profile_scenarios
 from heli_core.params import NOMINAL_PLANT
+from heli_core.pid import PID_PARAM_NAMES, RIG_POLE_GRID, RIG_POLES, pid_gains_by_pole_placement
+from heli_core.pid_tuning import rig_pid_problem, tune_pole_frequencies
 from heli_core.preset_data import load_preset_files
 from heli_core.robustness import robustness_sweep
 from heli_core.scenarios import SCENARIOS
@@ -146,3 +148,14 @@ def test_a_rig_presets_published_sweep_is_what_the_sweep_gives_and_holds_95_perc
     sweep = robustness_sweep(name, options_for_profile("rig"), draws=200, seed=0, controller=record["controller"])
     assert sweep.to_dict() == stored
     assert sweep.bounded_fraction >= 0.95
+
+
+def test_the_rig_pid_is_the_pole_grids_choice_on_the_rig_v2_cost():
+    """pid.RIG_POLES is what the grid search picks on pid_tuning.rig_pid_problem(), and pid_rig's
+    gains are that pole placement (the search reruns: 336 pole triples, one batch)."""
+    poles, cost = tune_pole_frequencies(RIG_POLE_GRID, problem=rig_pid_problem())
+    assert poles == RIG_POLES and cost < 1.0
+    record = load_preset_files()["pid_rig"]
+    gains = pid_gains_by_pole_placement(poles["roll"], poles["yaw"], poles["pitch"])
+    assert [record["params"][n] for n in PID_PARAM_NAMES] == pytest.approx(gains.tolist(), rel=1e-15)
+    assert record["poles"] == RIG_POLES and rig_pid_problem().robust_scenarios == profile_scenarios("rig")

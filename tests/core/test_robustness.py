@@ -29,6 +29,7 @@ def test_draws_are_seeded_and_within_their_ranges():
         assert ranges.rotor_gain[0] <= d.rotor_gain_back <= ranges.rotor_gain[1]
         assert ranges.reverse_thrust_factor[0] <= d.reverse_thrust_factor <= ranges.reverse_thrust_factor[1]
         assert ranges.motor_time_constant[0] <= d.motor_time_constant <= ranges.motor_time_constant[1]
+        assert ranges.measurement_noise[0] <= d.measurement_noise <= ranges.measurement_noise[1]
     assert 10 < sum(d.encoders for d in first) < 40  # about half
     assert len({d.rotor_gain_front - d.rotor_gain_back for d in first}) == 50  # the two rotors drawn apart
 
@@ -61,7 +62,7 @@ def test_the_summary_is_the_draws():
 
 def test_a_sweep_without_variation_is_the_plain_run():
     fixed = Ranges(mass_scale=(1.0, 1.0), rotor_gain=(1.0, 1.0), reverse_thrust_factor=(1.0, 1.0),
-                   motor_time_constant=(0.0, 0.0), encoders=0.0)
+                   motor_time_constant=(0.0, 0.0), encoders=0.0, measurement_noise=(0.0, 0.0))
     sweep = robustness_sweep("pid_rig_v1", SHORT_RIG, draws=2, seed=0, controller="pid", ranges=fixed)
     plain = simulate("pid_rig_v1", "nominal", SHORT_RIG, controller="pid")
     assert all(d.rmse == plain.rmse for d in sweep.draws)

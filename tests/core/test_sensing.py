@@ -51,9 +51,15 @@ def test_the_published_rig_controllers_track_worse_once_the_rates_are_estimated(
     assert sensed.actuators.saturated_front > exact.actuators.saturated_front
 
 
-@pytest.mark.parametrize("controller, params", [("pid", "pid_rig_v1"), ("fuzzy", SMOOTH)], ids=["pid", "fuzzy"])
-def test_the_sampled_kernel_agrees_with_the_reference_with_sensing(controller, params):
-    options = options_for_profile("rig_v1", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0} | FILTERED)
+@pytest.mark.parametrize("controller, params, noise", [
+    ("pid", "pid_rig_v1", {}), ("fuzzy", SMOOTH, {}),
+    ("pid", "pid_rig_v1", {"measurement_noise": 0.002, "noise_seed": 5}),
+    # the smooth fuzzy set (tuned for the paper model) is driven hard by noisy rates: a small noise
+    # keeps its 3 s on a trajectory two implementations can follow together
+    ("fuzzy", SMOOTH, {"measurement_noise": 0.0002, "noise_seed": 5})], ids=["pid", "fuzzy", "pid-noise", "fuzzy-noise"])
+def test_the_sampled_kernel_agrees_with_the_reference_with_sensing(controller, params, noise):
+    options = options_for_profile("rig_v1", {"roll_limit": False, "pitch_limit_deg": 89.0, "t_final": 3.0} | FILTERED
+                                  | noise)
     fast = simulate(params, "nominal", options, controller=controller)
     slow = reference_simulate_sampled(params, "nominal", options, controller=controller)
     for name in ("eps", "theta", "psi", "eps_measured", "theta_measured", "psi_measured", "F_f", "F_b", "u2"):
