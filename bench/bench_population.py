@@ -39,7 +39,7 @@ from heli_core.decision import PRESETS, get_preset  # noqa: E402
 from heli_core.options import options_for_profile  # noqa: E402
 from heli_core.simulate import pack  # noqa: E402
 
-CASES = {"paper": "helitune_de", "rig": "rig_mpso"}
+CASES = {"paper": "helitune_de", "rig_v1": "rig_v1_mpso", "rig": "rig_mpso"}  # rig (v2): the baseline lacks its sensing and lag
 SIZE = 30
 
 

@@ -32,7 +32,7 @@ from heli_core.decision import get_preset  # noqa: E402
 from heli_core.options import options_for_profile  # noqa: E402
 from heli_core.simulate import batch_cost, cost, simulate  # noqa: E402
 
-CASES = (("rig_mpso", "rig", 25.0), ("paper_mpso", "paper", 35.0))
+CASES = (("rig_mpso", "rig", 25.0), ("rig_v1_mpso", "rig_v1", 25.0), ("paper_mpso", "paper", 35.0))
 
 
 def in_process(preset: str, profile: str, repeats: int) -> dict[str, float]:
