@@ -26,7 +26,7 @@ from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
 from .options import ModelOptions, profile_scenarios
 from .pid import N_PID_PARAMS
 from .scenarios import SCENARIOS
-from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost, pack
+from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost, batch_cost_raced, pack
 
 BOUND_POLICIES = ("paper", "table4", "wide")
 PAPER_BOUNDED_ALGORITHMS = frozenset({"mpso", "aco", "ica"})
@@ -147,6 +147,50 @@ class HelicopterProblem:
             if self.cost.step_tolerance is not None:  # a step-dependent controller is not one to publish
                 costs = costs + np.where(moved > self.cost.step_tolerance, STEP_PENALTY, 0.0)
         return costs
+
+    def race(self, X: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact racing (issue 26, the protocol; no optimizer calls it yet): (costs, raced). A
+        candidate may stop simulating once its cost is known to exceed its threshold: raced[i]
+        is then True and costs[i] a lower bound above thresholds[i] (below the exact cost), so
+        every comparison against the threshold decides as the exact cost would. Every other
+        cost is bit for bit __call__'s. Races the worst-case robust cost and the single
+        scenario's (scenario by scenario: a candidate that lost on one is not simulated on the
+        next, nor with the step check's half step); the mean over scenarios and the PID are
+        computed exactly."""
+        X = np.atleast_2d(X)
+        limits = np.broadcast_to(np.asarray(thresholds, dtype=np.float64), (X.shape[0],)).copy()
+        raced = np.zeros(X.shape[0], dtype=bool)
+        if self.controller != "fuzzy" or (self.cost.robust and self.cost.robust_aggregate == "mean"):
+            return self(X), raced
+        costs = np.full(X.shape[0], OUT_OF_DOMAIN_COST)
+        live = self.in_domain(X)
+        if not live.any():
+            return costs, raced
+        base = self._race_worst(X, limits, live, raced, self._packed)
+        costs[live] = base[live]
+        if self._packed_half:
+            exact = live & ~raced
+            refined = self._race_worst(X, limits, exact, raced, self._packed_half)
+            both = exact & ~raced  # simulated to the end at both steps: the exact cost of __call__
+            costs[exact] = np.maximum(base[exact], refined[exact])
+            if self.cost.step_tolerance is not None:
+                moved = np.abs(refined[both] - base[both])
+                costs[both] = costs[both] + np.where(moved > self.cost.step_tolerance, STEP_PENALTY, 0.0)
+        return costs, raced
+
+    def _race_worst(self, X: np.ndarray, limits: np.ndarray, live: np.ndarray, raced: np.ndarray,
+                    packs: list[PackedProblem]) -> np.ndarray:
+        """The worst over ``packs`` of the rows in ``live``, scenario by scenario, each pass raced
+        against ``limits``; a row that races leaves (raced set) with the worst it reached."""
+        worst = np.full(X.shape[0], -np.inf)
+        for packed in packs:
+            rows = np.flatnonzero(live & ~raced)
+            if rows.size == 0:
+                break
+            costs, lost = batch_cost_raced(X[rows], limits[rows], packed)
+            worst[rows] = np.maximum(worst[rows], costs)
+            raced[rows[lost]] = True
+        return worst
 
     def to_dict(self) -> dict[str, Any]:
         """The run files' "problem": the cost's fields flat beside options and bound_policy."""

@@ -309,5 +309,13 @@ def batch_cost(X: np.ndarray, scenario: str | Scenario = "nominal", options: Mod
                             numba.get_num_threads())
 
 
-__all__ = ["simulate", "cost", "batch_cost", "SimulationResult", "pack", "PackedProblem",
+def batch_cost_raced(X: np.ndarray, thresholds: np.ndarray, packed: PackedProblem) -> tuple[np.ndarray, np.ndarray]:
+    """batch_cost with a threshold per row (exact racing, kernel.population_costs_raced):
+    (costs, raced); a raced row's cost is a lower bound above its threshold, the others exact."""
+    X = np.ascontiguousarray(np.atleast_2d(X), dtype=np.float64)
+    return K.population_costs_raced(X, packed.plant, packed.eta, packed.opt, packed.dist_start, packed.dist_mag,
+                                    numba.get_num_threads(), np.asarray(thresholds, dtype=np.float64))
+
+
+__all__ = ["simulate", "cost", "batch_cost", "batch_cost_raced", "SimulationResult", "pack", "PackedProblem",
            "PARAM_NAMES", "CONTROLLERS", "PID_PRESET_NAME"]

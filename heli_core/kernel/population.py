@@ -39,6 +39,8 @@ from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, noise_sample, q
 # with the continuous RK4 loop or the sampled loop; the PID and the explicit-Euler loop go
 # through the scalar kernel, row by row.
 
+RACE_EVERY = 50  # samples between two checks of the racing bound (fuzzy_costs_lanes_raced)
+RACE_MIN_LANE_ROWS = 4  # a raced batch of at least this many rows runs as one block of lanes
 MAX_LANES = 64  # candidates stepped together by one thread; a larger population is split
 MIN_BLOCK_ROWS = 12  # fewer candidates per thread than this go one at a time: a block is padded to
 # 16 lanes, and 16 lanes cost what about 8 single simulations cost (docs/BENCHMARKS.md)
@@ -312,6 +314,20 @@ def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np
     The lanes are padded to a multiple of LANE_MULTIPLE with copies of the first row, and the
     loops run over the live lanes rounded up to that multiple: padding and diverged lanes (swapped
     behind the live ones) are computed along and never read."""
+    out, _ = fuzzy_costs_lanes_raced(X, plant, eta, opt, dist_start, dist_mag, np.full(X.shape[0], np.inf))
+    return out
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def fuzzy_costs_lanes_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                            dist_start: np.ndarray, dist_mag: np.ndarray,
+                            thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """fuzzy_costs_lanes with a threshold per row (exact racing, issue 26): every RACE_EVERY
+    samples a lane whose lower bound of the final cost, sqrt(sum of squares so far / samples) +
+    lambda IACS so far / T, is above its row's threshold leaves the lanes, as a diverged one does.
+    Returns (costs, raced): a raced row's cost is that bound (below its exact cost, above its
+    threshold); every other row's is bit for bit closed_loop_cost's. An infinite threshold never
+    races."""
     rows = X.shape[0]
     lanes = _padded(rows)
     q = opt[OPT_LYAP_Q]
@@ -328,22 +344,25 @@ def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np
     out = np.empty(lanes)
     rates = np.zeros((3, lanes))  # the rate filters' states (rate_estimate), from rest
     forces = np.zeros((2, lanes))  # the rotors' lagged forces (motor_time_constant), from rest
+    limits = np.full(lanes, np.inf)  # by lane's row: padding rows never race
+    limits[:rows] = thresholds
+    raced = np.zeros(lanes, dtype=np.bool_)
     _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out, rates,
-                forces)
-    return out[:rows].copy()
+                forces, limits, raced)
+    return out[:rows].copy(), raced[:rows].copy()
 
 
 @njit(cache=True, error_model="numpy")
 def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                 dist_start: np.ndarray, dist_mag: np.ndarray, state: np.ndarray, signals: np.ndarray,
                 work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray, rates: np.ndarray,
-                forces: np.ndarray) -> None:
+                forces: np.ndarray, limits: np.ndarray, raced: np.ndarray) -> None:
     """fuzzy_costs_lanes's loop, on borrowed views of the arrays it allocated (see borrowed:
     here the dozens of row views a step takes would each cost an atomic reference count)."""
     coef, plant, eta, opt = borrowed(coef), borrowed(plant), borrowed(eta), borrowed(opt)
     dist_start, dist_mag, state, signals = borrowed(dist_start), borrowed(dist_mag), borrowed(state), borrowed(signals)
     work, bad, row, out, rates = borrowed(work), borrowed(bad), borrowed(row), borrowed(out), borrowed(rates)
-    forces = borrowed(forces)
+    forces, limits, raced = borrowed(forces), borrowed(limits), borrowed(raced)
     y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
     sig, scratch_sig = signals[0], signals[1]
     phi = work[W_PHI:W_SUMS]
@@ -358,6 +377,9 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     n = rows  # live lanes: 0..n-1
     sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5 or opt[OPT_NOISE] > 0.0)
     lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
+    racing = False
+    for j in range(rows):
+        racing = racing or limits[j] < np.inf
     for k in range(n_steps + 1):
         width = _padded(n)  # lanes computed: the live ones and up to LANE_MULTIPLE - 1 more
         t = k * dt
@@ -418,15 +440,24 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
                     out[row[j]] = cost + weight * sums[1, j] / t_final if weight > 0.0 else cost
                     n -= 1
                     if j != n:
-                        _swap_columns(y, j, n)
-                        _swap_columns(coef, j, n)
-                        _swap_columns(sums, j, n)
-                        _swap_columns(rates, j, n)
-                        _swap_columns(forces, j, n)
+                        _drop_lane(j, n, y, coef, sums, rates, forces, row)
                         bad[j] = bad[n]
-                        moved = row[j]
-                        row[j] = row[n]
-                        row[n] = moved
+                    continue
+                j += 1
+            if n == 0:
+                break
+        if racing and (k + 1) % RACE_EVERY == 0:
+            j = 0
+            while j < n:
+                bound = math.sqrt(sums[0, j] / (n_steps + 1))
+                if weight > 0.0:
+                    bound += weight * sums[1, j] / t_final
+                if bound > limits[row[j]]:  # lost: its final cost is at least the bound
+                    out[row[j]] = bound
+                    raced[row[j]] = True
+                    n -= 1
+                    if j != n:
+                        _drop_lane(j, n, y, coef, sums, rates, forces, row)
                     continue
                 j += 1
             if n == 0:
@@ -434,6 +465,20 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     for j in range(n):
         rmse = math.sqrt(sums[0, j] / (n_steps + 1))
         out[row[j]] = rmse + weight * sums[1, j] / t_final if weight > 0.0 else rmse
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _drop_lane(j: int, last: int, y: np.ndarray, coef: np.ndarray, sums: np.ndarray, rates: np.ndarray,
+               forces: np.ndarray, row: np.ndarray) -> None:
+    """Lane j leaves: the last live lane takes its place (its states, coefficients, sums, row)."""
+    _swap_columns(y, j, last)
+    _swap_columns(coef, j, last)
+    _swap_columns(sums, j, last)
+    _swap_columns(rates, j, last)
+    _swap_columns(forces, j, last)
+    moved = row[j]
+    row[j] = row[last]
+    row[last] = moved
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -483,7 +528,14 @@ def lanes_apply(opt: np.ndarray, rows: int = MIN_BLOCK_ROWS) -> bool:
 
 def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                      dist_start: np.ndarray, dist_mag: np.ndarray, threads: int) -> np.ndarray:
-    """closed_loop_cost of every row of X, bit-for-bit, spread over ``threads`` threads (the
+    """closed_loop_cost of every row of X (population_costs_raced with no thresholds)."""
+    return population_costs_raced(X, plant, eta, opt, dist_start, dist_mag, threads, None)[0]
+
+
+def population_costs_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                           dist_start: np.ndarray, dist_mag: np.ndarray, threads: int,
+                           thresholds: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(costs, raced): closed_loop_cost of every row of X, bit-for-bit, spread over ``threads`` threads (the
     caller passes numba.get_num_threads()): the fuzzy controller's continuous RK4 and sampled
     loops in blocks of lanes (one block per thread, MIN_BLOCK_ROWS to MAX_LANES candidates a
     block), anything else, and a population too small for a block, row by row.
@@ -491,17 +543,28 @@ def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
     Python threads, not a numba parfor: fuzzy_costs_lanes and closed_loop_cost release the GIL
     (nogil), so the blocks run side by side all the same, and the warm-up has no parallel
     function to compile (a parfor here cost 13 s of the one-time compile, and it needed both the
-    scalar and the lane trees compiled first, so it could not be compiled beside them)."""
+    scalar and the lane trees compiled first, so it could not be compiled beside them).
+
+    ``thresholds`` (n,) or None: a block of lanes may stop a row once its cost is known to exceed
+    its threshold (fuzzy_costs_lanes_raced); that row's cost is then the bound and raced[i] is
+    True. Rows computed one at a time are always exact."""
     X = np.ascontiguousarray(X, dtype=np.float64)
     n = X.shape[0]
     costs = np.empty(n)
+    raced = np.zeros(n, dtype=bool)
+    limits = np.full(n, np.inf) if thresholds is None else np.asarray(thresholds, dtype=np.float64)
     args = (plant, eta, opt, dist_start, dist_mag)
-    if lanes_apply(opt, n):
-        blocks = max(min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
+    # a raced pass is often what the last pass left: a few candidates, still faster as lanes
+    rows = max(n, MIN_BLOCK_ROWS) if thresholds is not None and n >= RACE_MIN_LANE_ROWS else n
+    if lanes_apply(opt, rows):
+        blocks = max(1, min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
         spans = [(b * n // blocks, (b + 1) * n // blocks) for b in range(blocks)]
 
         def run(lo: int, hi: int) -> None:
-            costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], *args)
+            if thresholds is None:  # the exact batch's entry point (the one heli_core.warmup compiles)
+                costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], *args)
+            else:
+                costs[lo:hi], raced[lo:hi] = fuzzy_costs_lanes_raced(X[lo:hi], *args, limits[lo:hi].copy())
     else:
         chunks = max(1, min(threads, n))
         spans = [(c * n // chunks, (c + 1) * n // chunks) for c in range(chunks)]
@@ -510,7 +573,7 @@ def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
             for i in range(lo, hi):
                 costs[i] = closed_loop_cost(X[i], *args)
     _spread(run, spans, threads)
-    return costs
+    return costs, raced
 
 
 def _spread(run: Callable[[int, int], None], spans: list[tuple[int, int]], threads: int) -> None:
