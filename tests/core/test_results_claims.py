@@ -124,6 +124,14 @@ def claim_v2_means() -> str:
             f"Friedman p = {p:.4f} over 3 runs: {verdict}")
 
 
+def claim_v2_median_gap() -> str:
+    finals = {k: list(v.values()) for k, v in _data(CAMPAIGN_V2)["final_costs"].items()}
+    gaps = {k: float(np.median(v)) - min(v) for k, v in finals.items()}
+    low, high = min(gaps, key=gaps.get), max(gaps, key=gaps.get)
+    return (f"each algorithm's median run ends above its best run by {gaps[low]:.2f} ({LABELS[low]}) to "
+            f"{gaps[high]:.2f} ({LABELS[high]})")
+
+
 def claim_v2_longer_mpso() -> str:
     longer = list(_data(LONG_MPSO_V2)["final_costs"]["mpso"].values())
     campaign = min(_data(CAMPAIGN_V2)["final_costs"]["mpso"].values())
@@ -177,7 +185,7 @@ def claim_v2_effort() -> str:
 
 
 CLAIMS = [claim_v1_pid_tracks_better, claim_v1_pid_below_on_j, claim_v2_all_bounded, claim_v2_pid_tracks_better,
-          claim_v2_pid_below_on_j, claim_v2_means, claim_v2_longer_mpso, claim_v2_sweeps, claim_v2_lost_draws, claim_v2_sweep_tracking,
+          claim_v2_pid_below_on_j, claim_v2_means, claim_v2_median_gap, claim_v2_longer_mpso, claim_v2_sweeps, claim_v2_lost_draws, claim_v2_sweep_tracking,
           claim_v2_effort]
 
 
