@@ -289,11 +289,9 @@ class ModelOptions:
         for name in ("sensing", "rate_estimate"):
             if getattr(self, name) != "exact" and not self.sampled:
                 raise OptionError(name, f"{getattr(self, name)} needs a sampled controller (controller_rate_hz > 0)")
-        if self.measurement_noise > 0.0 and not self.sampled:
-            raise OptionError("measurement_noise", "noise on the readings needs a sampled controller "
-                                                   "(controller_rate_hz > 0)")
-        if self.motor_time_constant > 0.0 and not self.sampled:
-            raise OptionError("motor_time_constant", "a motor lag needs a sampled controller (controller_rate_hz > 0)")
+        for name, what in (("measurement_noise", "noise on the readings"), ("motor_time_constant", "a motor lag")):
+            if getattr(self, name) > 0.0 and not self.sampled:
+                raise OptionError(name, f"{what} needs a sampled controller (controller_rate_hz > 0)")
         if self.rate_estimate != "exact" and self.rate_filter_bandwidth * self.step >= 2.0:
             raise OptionError("rate_filter_bandwidth", f"w x sample period must be below 2 (a stable forward-Euler "
                                                        f"filter), got {self.rate_filter_bandwidth * self.step:g}")

@@ -19,7 +19,7 @@ import numpy as np
 from .errors import FieldError
 from .options import ModelOptions
 from .scenarios import Scenario, get_scenario
-from .simulate import simulate
+from .simulate import SimulationResult, simulate
 
 MAX_DRAWS = 10_000
 QUANTILES = (0.1, 0.5, 0.9)
@@ -122,6 +122,14 @@ def draw_variations(draws: int, seed: int, ranges: Ranges = Ranges()) -> list[Dr
     return out
 
 
+def force_variation(result: SimulationResult) -> float:
+    """[N/s] the total variation of both propellers' forces over the run, / T: how much the
+    control chatters (the samples before a divergence only)."""
+    front, back = result.series["F_f_rotor"], result.series["F_b_rotor"]
+    finite = np.isfinite(front) & np.isfinite(back)
+    return float((np.sum(np.abs(np.diff(front[finite]))) + np.sum(np.abs(np.diff(back[finite])))) / result.t_end)
+
+
 def run_draw(params: Any, draw: Draw, base: ModelOptions, scenario: str = "nominal",
              controller: str = "fuzzy") -> Draw:
     """One draw simulated: the scenario with its mass scaled by the draw's, the draw's options."""
@@ -129,12 +137,9 @@ def run_draw(params: Any, draw: Draw, base: ModelOptions, scenario: str = "nomin
     varied = Scenario(f"{scen.name} (draw {draw.index})", scen.label, scen.description,
                       mass_scale=scen.mass_scale * draw.mass_scale, disturbances=scen.disturbances)
     res = simulate(params, varied, draw.options(base), controller=controller)
-    front, back = res.series["F_f_rotor"], res.series["F_b_rotor"]
-    finite = np.isfinite(front) & np.isfinite(back)
-    variation = float((np.sum(np.abs(np.diff(front[finite]))) + np.sum(np.abs(np.diff(back[finite])))) / res.t_end)
     return replace(draw, rmse=float(res.rmse), iacs=float(res.iacs), bounded=not res.diverged,
                    saturated=float(max(res.actuators.saturated_front, res.actuators.saturated_back)),
-                   force_variation=variation)
+                   force_variation=force_variation(res))
 
 
 def robustness_sweep(params: Any, base: ModelOptions, draws: int = 200, seed: int = 0, scenario: str = "nominal",

@@ -83,12 +83,11 @@ SCENARIOS: dict[str, Scenario] = {
             disturbances=(Disturbance("roll", 12.0, 1.0), Disturbance("pitch", 14.0, 1.0),
                           Disturbance("yaw", 16.0, 0.1)),
         ),
-        Scenario("mass_0_9", "Mass x0.9", f"Body mass x{1 - RIG_MASS_CHANGE:g}; with the rig profile's gravity "
-                 f"included, the hover thrust goes from {_RIG_HOVER:.2f} N to {NOMINAL_PLANT.scaled(1 - RIG_MASS_CHANGE, 'inertia_and_gravity', 'physical').hover_thrust:.2f} N.",
-                 mass_scale=1.0 - RIG_MASS_CHANGE),
-        Scenario("mass_1_1", "Mass x1.1", f"Body mass x{1 + RIG_MASS_CHANGE:g}; with the rig profile's gravity "
-                 f"included, the hover thrust goes from {_RIG_HOVER:.2f} N to {NOMINAL_PLANT.scaled(1 + RIG_MASS_CHANGE, 'inertia_and_gravity', 'physical').hover_thrust:.2f} N.",
-                 mass_scale=1.0 + RIG_MASS_CHANGE),
+        *(Scenario(name, f"Mass x{scale:g}", f"Body mass x{scale:g}; with the rig profile's gravity included, the "
+                   f"hover thrust goes from {_RIG_HOVER:.2f} N to "
+                   f"{NOMINAL_PLANT.scaled(scale, 'inertia_and_gravity', 'physical').hover_thrust:.2f} N.",
+                   mass_scale=scale)
+          for name, scale in (("mass_0_9", 1.0 - RIG_MASS_CHANGE), ("mass_1_1", 1.0 + RIG_MASS_CHANGE))),
         Scenario(
             "disturbance_rig", "Disturbances (rig)",
             "Torque steps of " + ", ".join(f"{RIG_DISTURBANCE_FRACTION * RIG_AXIS_AUTHORITY[a]:.3f}" for a in AXES)

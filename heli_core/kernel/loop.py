@@ -201,6 +201,13 @@ def read_angles(y: np.ndarray, ym: np.ndarray, opt: np.ndarray, k: int) -> None:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def reads_measured(opt: np.ndarray) -> bool:
+    """Whether a sampled controller reads anything but the exact state (encoders, rate filters,
+    measurement noise): then it runs on measure()'s state."""
+    return opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5 or opt[OPT_NOISE] > 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def measure(y: np.ndarray, ym: np.ndarray, rates: np.ndarray, opt: np.ndarray, n_state: int, k: int) -> None:
     """The state as the sampled controller reads it at sample k (measurement_noise, sensing,
     rate_estimate): ym = y with the angles as read_angles gives them and the rates a filtered
@@ -314,7 +321,7 @@ def _integrate(coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.nda
     diverged = False
     t_end = n * dt
     rows = 0
-    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5 or opt[OPT_NOISE] > 0.0)
+    sensing = sampled and reads_measured(opt)
     rates = np.zeros(3)  # the rate filters' states (from rest, as the rig's encoders are zeroed)
     lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
     forces = np.zeros(2)  # the rotors' lagged forces (motor_time_constant): from rest, 0 N

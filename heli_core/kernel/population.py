@@ -24,7 +24,7 @@ from .decoupling import floored_cos, pitch_reference_inline, thrust_sign, total_
 from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, pack_fuzzy_coef
 from .plant import accelerations_inline, plant_rk4, plant_rk4_lagged, rotor_forces
 from .scenario import disturbance_torques, reference, step_disturbances
-from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, noise_sample, quantized
+from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, noise_sample, quantized, reads_measured
 
 
 # --- the population, lane by lane ----------------------------------------------------------
@@ -375,7 +375,7 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     t_final = n_steps * dt
     weight = opt[OPT_EFFORT_WEIGHT]
     n = rows  # live lanes: 0..n-1
-    sensing = sampled and (opt[OPT_ENCODERS] > 0.5 or opt[OPT_RATE_FILTERED] > 0.5 or opt[OPT_NOISE] > 0.0)
+    sensing = sampled and reads_measured(opt)
     lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
     racing = False
     for j in range(rows):
@@ -552,7 +552,6 @@ def population_costs_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, op
     n = X.shape[0]
     costs = np.empty(n)
     raced = np.zeros(n, dtype=bool)
-    limits = np.full(n, np.inf) if thresholds is None else np.asarray(thresholds, dtype=np.float64)
     args = (plant, eta, opt, dist_start, dist_mag)
     # a raced pass is often what the last pass left: a few candidates, still faster as lanes
     rows = max(n, MIN_BLOCK_ROWS) if thresholds is not None and n >= RACE_MIN_LANE_ROWS else n
@@ -564,7 +563,8 @@ def population_costs_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, op
             if thresholds is None:  # the exact batch's entry point (the one heli_core.warmup compiles)
                 costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], *args)
             else:
-                costs[lo:hi], raced[lo:hi] = fuzzy_costs_lanes_raced(X[lo:hi], *args, limits[lo:hi].copy())
+                limits = np.array(thresholds[lo:hi], dtype=np.float64)  # a contiguous copy for the kernel
+                costs[lo:hi], raced[lo:hi] = fuzzy_costs_lanes_raced(X[lo:hi], *args, limits)
     else:
         chunks = max(1, min(threads, n))
         spans = [(c * n // chunks, (c + 1) * n // chunks) for c in range(chunks)]

@@ -18,6 +18,7 @@ from scipy.stats import friedmanchisquare
 
 from heli_core.options import options_for_profile, profile_scenarios
 from heli_core.preset_data import load_preset_files
+from heli_core.robustness import force_variation
 from heli_core.scenarios import SCENARIOS
 from heli_core.simulate import simulate
 
@@ -171,8 +172,8 @@ def claim_v2_sweep_tracking() -> str:
 
 def _variation(name: str) -> float:
     record = PRESETS[name]
-    res = simulate(record["params"], "nominal", options_for_profile("rig"), controller=record["controller"])
-    return float(sum(np.abs(np.diff(res.series[k])).sum() for k in ("F_f_rotor", "F_b_rotor")) / res.t_end)
+    return force_variation(simulate(record["params"], "nominal", options_for_profile("rig"),
+                                    controller=record["controller"]))
 
 
 def claim_v2_effort() -> str:

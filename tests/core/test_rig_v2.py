@@ -19,7 +19,7 @@ from heli_core.params import NOMINAL_PLANT
 from heli_core.pid import PID_PARAM_NAMES, RIG_POLE_GRID, RIG_POLES, pid_gains_by_pole_placement
 from heli_core.pid_tuning import rig_pid_problem, tune_pole_frequencies
 from heli_core.preset_data import load_preset_files
-from heli_core.robustness import robustness_sweep
+from heli_core.robustness import force_variation, robustness_sweep
 from heli_core.scenarios import SCENARIOS
 from heli_core.simulate import simulate
 from heli_core.spec import OptimizationSpec, upgrade
@@ -110,11 +110,6 @@ RIG_PRESETS = [name for name, r in load_preset_files().items() if r["profile"] =
 ROBUSTNESS = Path(__file__).resolve().parents[2] / "docs" / "results" / "robustness"
 
 
-def _force_variation(res) -> float:
-    """[N/s] total variation of both propellers' forces over the run, / T."""
-    return float(sum(np.abs(np.diff(res.series[k])).sum() for k in ("F_f_rotor", "F_b_rotor")) / res.t_end)
-
-
 def test_both_kinds_of_controller_have_a_rig_v2_preset():
     kinds = {load_preset_files()[name]["controller"] for name in RIG_PRESETS}
     assert kinds == {"fuzzy", "pid"}, RIG_PRESETS
@@ -138,7 +133,7 @@ def test_a_rig_preset_flies_every_rig_scenario_as_the_rig_would(name, scenario):
     hover = NOMINAL_PLANT.scaled(SCENARIOS[scenario].mass_scale, options.mass_model, options.gravity_sign).hover_thrust
     above = res.series["u1"] > max(hover, 0.0)
     assert above.any() and np.all(res.series["u1_applied"][above] > 0)
-    assert _force_variation(res) <= 200.0
+    assert force_variation(res) <= 200.0
 
 
 @pytest.mark.parametrize("name", RIG_PRESETS)
