@@ -78,12 +78,14 @@ def create_solver(
     popsize: int,
     maxiter: int,
     hyperparameters: Mapping[str, Any] | None = None,
+    racing: bool = True,
 ) -> Solver:
-    """A fresh run of algorithm `name`; nothing is drawn or evaluated until the first next()."""
+    """A fresh run of algorithm `name`; nothing is drawn or evaluated until the first next().
+    ``racing``: a race-safe algorithm races on an objective that can (Solver, exact racing)."""
     get_algorithm(name)
     return SOLVERS[name](
         objective, bounds, seed=seed, popsize=popsize, maxiter=maxiter,
-        hyperparameters=hyperparameters,
+        hyperparameters=hyperparameters, racing=racing,
     )
 
 

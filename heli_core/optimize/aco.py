@@ -71,6 +71,9 @@ class ACOSolver(Solver):
         min_popsize=2,
     )
     state_fields = ("archive", "archive_costs")
+    race_safe = True
+    race_rule = ("races every sample against the archive's k-th cost: a sample above it cannot enter "
+                 "the archive (ties keep the old member)")
 
     @property
     def archive_size(self) -> int:
@@ -92,7 +95,7 @@ class ACOSolver(Solver):
         widths = kernel_widths(self.archive, self.hp["xi"])[chosen]
         noise = self.rng.standard_normal((self.popsize, self.dim))
         samples = np.clip(self.archive[chosen] + widths * noise, self.low, self.high)
-        sample_costs = self.evaluate(samples)
+        sample_costs = self.evaluate(samples, self.archive_costs[-1])
         pool_x = np.concatenate([self.archive, samples])
         pool_cost = np.concatenate([self.archive_costs, sample_costs])
         order = sort_stable(pool_cost)[:k]

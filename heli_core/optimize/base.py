@@ -23,6 +23,15 @@ Conventions shared by all algorithms:
 - No point is evaluated outside the bounds (MPSO: outside its particle's own box);
   each module says how (clipping, with absorbing walls for the velocity-based ones).
 - An objective answer of the wrong shape, or with non-finite costs, raises ValueError.
+
+Exact racing (docs/ARCHITECTURE.md, "Exact racing"): an algorithm whose decisions about a
+candidate are only comparisons of its cost against a threshold known before it is evaluated
+(``race_safe``) passes those thresholds to `evaluate`. If the objective has a
+``race(X, thresholds) -> (costs, raced)`` method and the run has ``racing`` on, a candidate may
+stop simulating as soon as its cost is known to exceed its threshold; its cost is then a lower
+bound (above the threshold, below the exact cost), and every decision, the best point, the
+Generator's draws and the result are bit for bit those of the run without racing. Only the
+work and the population means (marked ``mean_is_bound``) differ.
 """
 
 from __future__ import annotations
@@ -155,6 +164,8 @@ class IterationReport:
     nfev: int
     elapsed: float
     best_x: np.ndarray
+    raced: int = 0  # evaluations of this iteration that stopped early, their costs lower bounds
+    mean_is_bound: bool = False  # mean_cost counts a raced cost: it is a lower bound of the mean
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -164,6 +175,8 @@ class IterationReport:
             "nfev": int(self.nfev),
             "elapsed": float(self.elapsed),
             "best_x": [float(v) for v in self.best_x],
+            "raced": int(self.raced),
+            "mean_is_bound": bool(self.mean_is_bound),
         }
 
     @classmethod
@@ -175,6 +188,8 @@ class IterationReport:
             nfev=int(data["nfev"]),
             elapsed=float(data["elapsed"]),
             best_x=np.asarray(data["best_x"], dtype=float),
+            raced=int(data.get("raced", 0)),
+            mean_is_bound=bool(data.get("mean_is_bound", False)),
         )
 
 
@@ -292,6 +307,8 @@ class Solver(Iterator[IterationReport]):
 
     info: ClassVar[AlgorithmInfo]
     state_fields: ClassVar[tuple[str, ...]] = ()
+    race_safe: ClassVar[bool] = False  # passes thresholds to evaluate (see the module docstring)
+    race_rule: ClassVar[str] = "does not race: its decisions read exact losing costs"
 
     def __init__(
         self,
@@ -302,6 +319,7 @@ class Solver(Iterator[IterationReport]):
         popsize: int,
         maxiter: int,
         hyperparameters: Mapping[str, Any] | None = None,
+        racing: bool = True,
     ):
         if not callable(objective):
             raise TypeError("objective must be callable: objective(X (n, d)) -> (n,) costs")
@@ -313,9 +331,14 @@ class Solver(Iterator[IterationReport]):
         self.dim = self.bounds.shape[0]
         self._check_settings(popsize, maxiter, hyperparameters)
         self.rng = as_generator(seed)
+        # race only where it is exact: a race-safe algorithm and an objective that can race
+        self.racing = bool(racing) and self.race_safe and callable(getattr(objective, "race", None))
 
         self.iteration = 0
         self.nfev = 0
+        self.nraced = 0  # evaluations that stopped early (their costs lower bounds), all iterations
+        self._iteration_raced = 0
+        self._last_raced = np.zeros(0, dtype=bool)
         self.elapsed = 0.0
         self.initialized = False
         self.best_x = np.full(self.dim, np.nan)
@@ -364,6 +387,7 @@ class Solver(Iterator[IterationReport]):
         if self.finished:
             raise StopIteration
         started = time.perf_counter()
+        self._iteration_raced = 0
         if not self.initialized:
             self._initialize()
             self.initialized = True
@@ -377,6 +401,8 @@ class Solver(Iterator[IterationReport]):
             nfev=self.nfev,
             elapsed=self.elapsed,
             best_x=self.best_x.copy(),
+            raced=self._iteration_raced,
+            mean_is_bound=self._population_is_bound(),
         )
         self.history.append(report)
         return report
@@ -389,19 +415,44 @@ class Solver(Iterator[IterationReport]):
         """End the run early (a callback, a cancel); `reason` becomes the result's message."""
         self.stop_message = reason
 
-    def evaluate(self, X: np.ndarray) -> np.ndarray:
-        """Call the objective on a population, check its answer, count it, track the best."""
-        costs = np.asarray(self.objective(X), dtype=float)
-        if costs.shape != (X.shape[0],):
+    def _population_is_bound(self) -> bool:
+        """Whether the costs _step returned count a raced one (the algorithms that carry the
+        last evaluation's costs as their population say so; the others keep only winners)."""
+        return False
+
+    def evaluate(self, X: np.ndarray, thresholds: np.ndarray | float | None = None) -> np.ndarray:
+        """Call the objective on a population, check its answer, count it, track the best.
+
+        ``thresholds`` (n,) or a scalar: the cost each candidate must not exceed for any of the
+        caller's decisions to take it (None: every candidate must be exact). With racing on, a
+        candidate above its threshold may come back as a lower bound (``self._last_raced``)."""
+        n = X.shape[0]
+        raced = np.zeros(n, dtype=bool)
+        if self.racing and thresholds is not None and n:
+            limits = np.broadcast_to(np.asarray(thresholds, dtype=float), (n,)).copy()
+            answer, raced = self.objective.race(X, limits)
+            costs = np.asarray(answer, dtype=float)
+            raced = np.asarray(raced, dtype=bool)
+            if raced.shape != (n,) or not np.all(costs[raced] > limits[raced]):
+                raise ValueError("objective.race must return (costs, raced) with every raced cost above "
+                                 "its threshold")
+        else:
+            costs = np.asarray(self.objective(X), dtype=float)
+        if costs.shape != (n,):
             raise ValueError(
                 f"objective must return shape ({X.shape[0]},) for X of shape {X.shape}, "
                 f"got {costs.shape}"
             )
         if not np.all(np.isfinite(costs)):
             raise ValueError("objective returned non-finite costs; map failures to a finite penalty")
-        self.nfev += X.shape[0]
-        best = int(np.argmin(costs))
-        if costs[best] < self.best_cost:
+        self.nfev += n
+        count = int(raced.sum())
+        self.nraced += count
+        self._iteration_raced += count
+        self._last_raced = raced
+        exact = np.where(raced, np.inf, costs)  # a bound is never the best: its cost is above a threshold
+        best = int(np.argmin(exact))
+        if exact[best] < self.best_cost:
             self.best_cost = float(costs[best])
             self.best_x = np.array(X[best], dtype=float)
         return costs
@@ -443,6 +494,7 @@ class Solver(Iterator[IterationReport]):
             "configuration": self._configuration(),
             "iteration": self.iteration,
             "nfev": self.nfev,
+            "nraced": self.nraced,
             "elapsed": self.elapsed,
             "initialized": self.initialized,
             "best_x": self.best_x.copy(),
@@ -468,6 +520,7 @@ class Solver(Iterator[IterationReport]):
             )
         self.iteration = int(state["iteration"])
         self.nfev = int(state["nfev"])
+        self.nraced = int(state.get("nraced", 0))
         self.elapsed = float(state["elapsed"])
         self.initialized = bool(state["initialized"])
         self.best_x = np.array(state["best_x"], dtype=float)

@@ -64,6 +64,9 @@ class BatSolver(Solver):
         min_popsize=2,
     )
     state_fields = ("x", "v", "costs", "loudness", "pulse_rate")
+    race_safe = True
+    race_rule = ("races each candidate against its bat's current cost: a candidate above it is not "
+                 "accepted, and the loudness draw happens either way")
 
     def _check_configuration(self) -> None:
         self._require(
@@ -91,7 +94,7 @@ class BatSolver(Solver):
         walk = self.best_x + self.rng.uniform(-1.0, 1.0, size=(n, d)) * step
         candidate = np.where(local[:, None], np.clip(walk, self.low, self.high), candidate)
 
-        candidate_costs = self.evaluate(candidate)
+        candidate_costs = self.evaluate(candidate, self.costs)
         accept = (candidate_costs <= self.costs) & (self.rng.random(n) < self.loudness)
         self.x = np.where(accept[:, None], candidate, self.x)
         self.costs = np.where(accept, candidate_costs, self.costs)

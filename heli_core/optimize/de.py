@@ -59,6 +59,8 @@ class DESolver(Solver):
         min_popsize=4,
     )
     state_fields = ("population", "costs")
+    race_safe = True
+    race_rule = "races each trial against its target's cost: a trial above it is rejected"
 
     def _initialize(self) -> np.ndarray:
         self.population = uniform_population(self.rng, self.low, self.high, self.popsize)
@@ -73,7 +75,7 @@ class DESolver(Solver):
         jrand = self.rng.integers(0, self.dim, size=n)
         trial = binomial_crossover(self.population, mutant, uniforms, jrand, self.hp["CR"])
         trial = np.clip(trial, self.low, self.high)
-        trial_costs = self.evaluate(trial)
+        trial_costs = self.evaluate(trial, self.costs)
         accept = trial_costs <= self.costs
         self.population = np.where(accept[:, None], trial, self.population)
         self.costs = np.where(accept, trial_costs, self.costs)

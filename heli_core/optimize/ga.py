@@ -67,6 +67,7 @@ class GASolver(Solver):
         min_popsize=2,
     )
     state_fields = ("population", "costs")
+    race_rule = "does not race: tournaments compare the exact costs of any two individuals"
 
     def _check_configuration(self) -> None:
         self._require(

@@ -39,6 +39,12 @@ class GWOSolver(Solver):
         min_popsize=3,
     )
     state_fields = ("wolves", "costs", "leaders", "leader_costs")
+    race_safe = True
+    race_rule = ("races every wolf against the third leader's cost: a wolf above it cannot enter the "
+                 "three leaders (ties keep the old leader)")
+
+    def _population_is_bound(self) -> bool:
+        return bool(self._last_raced.any())
 
     def _initialize(self) -> np.ndarray:
         self.wolves = uniform_population(self.rng, self.low, self.high, self.popsize)
@@ -57,7 +63,7 @@ class GWOSolver(Solver):
         leaders = self.leaders[:, None, :]
         distance = np.abs(C * leaders - self.wolves[None])
         self.wolves = np.clip(np.mean(leaders - A * distance, axis=0), self.low, self.high)
-        self.costs = self.evaluate(self.wolves)
+        self.costs = self.evaluate(self.wolves, self.leader_costs[-1])
         pool_x = np.concatenate([self.leaders, self.wolves])
         pool_cost = np.concatenate([self.leader_costs, self.costs])
         order = sort_stable(pool_cost)[:3]

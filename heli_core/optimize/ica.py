@@ -80,6 +80,7 @@ class ICASolver(Solver):
         min_popsize=2,
     )
     state_fields = ("countries", "costs", "empire_of", "imperialists")
+    race_rule = "does not race: an empire's total cost is its colonies' mean, which reads every exact cost"
 
     def _check_configuration(self) -> None:
         most = self.popsize // 2

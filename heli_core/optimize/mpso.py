@@ -129,6 +129,9 @@ class MPSOSolver(PSOSolver):
         min_popsize=2,
     )
     state_fields = PSOSolver.state_fields + ("particle_low", "particle_high")
+    race_rule = ("races each particle against its personal best, except in an elimination iteration "
+                 "(the worst particles are ranked by their exact costs) and for the new particles "
+                 "(their costs become personal bests as they are)")
 
     @property
     def particle_bounds(self) -> np.ndarray:
@@ -145,9 +148,20 @@ class MPSOSolver(PSOSolver):
         self.particle_high = np.tile(self.high, (self.popsize, 1))
         return super()._initialize()
 
+    def _eliminates(self) -> bool:
+        """Whether the iteration about to run ends with the box update and elimination."""
+        return (self.iteration + 1) % self.hp["elimination_period"] == 0
+
+    def _race_thresholds(self) -> np.ndarray | None:
+        return None if self._eliminates() else self.pbest_cost
+
+    def _population_is_bound(self) -> bool:
+        return False if self._eliminates_done else super()._population_is_bound()
+
     def _step(self) -> np.ndarray:
+        self._eliminates_done = self._eliminates()
         super()._step()
-        if (self.iteration + 1) % self.hp["elimination_period"] == 0:
+        if self._eliminates_done:
             self._update_boxes_and_eliminate()
         return self.costs
 

@@ -52,6 +52,9 @@ class PSOSolver(Solver):
         min_popsize=2,
     )
     state_fields = ("x", "v", "costs", "pbest_x", "pbest_cost")
+    race_safe = True
+    race_rule = ("races each particle against its personal best: a cost above it changes neither "
+                 "the personal nor the global best")
 
     def _particle_box(self) -> tuple[np.ndarray, np.ndarray]:
         """The box each particle is confined to, broadcastable to (popsize, dim)."""
@@ -81,6 +84,13 @@ class PSOSolver(Solver):
         self.pbest_cost = self.costs.copy()
         return self.costs
 
+    def _race_thresholds(self) -> np.ndarray | None:
+        """This iteration's thresholds: each particle's personal best."""
+        return self.pbest_cost
+
+    def _population_is_bound(self) -> bool:
+        return bool(self._last_raced.any())
+
     def _step(self) -> np.ndarray:
         w = self.inertia(self.iteration + 1)
         c1, c2 = self.hp["c1"], self.hp["c2"]
@@ -91,7 +101,7 @@ class PSOSolver(Solver):
         velocity = w * self.v + c1 * r1 * (self.pbest_x - self.x) + c2 * r2 * (self.best_x - self.x)
         velocity = np.clip(velocity, -v_max, v_max)
         self.x, self.v = clip_absorbing(self.x + velocity, velocity, low, high)
-        self.costs = self.evaluate(self.x)
+        self.costs = self.evaluate(self.x, self._race_thresholds())
         improved = self.costs < self.pbest_cost
         self.pbest_x = np.where(improved[:, None], self.x, self.pbest_x)
         self.pbest_cost = np.where(improved, self.costs, self.pbest_cost)
