@@ -23,10 +23,10 @@ from . import kernel as K
 from .cost import (COST_FIELD_NAMES, MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, ROBUST_SCENARIOS, STEP_PENALTY,
                    CostOptionError, CostSpec)
 from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
-from .options import ModelOptions, profile_scenarios
+from .options import PAPER_SCENARIOS, RIG_SCENARIOS, ModelOptions, profile_scenarios
 from .pid import N_PID_PARAMS
 from .scenarios import SCENARIOS
-from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost, batch_cost_raced, pack
+from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost_scenarios, pack
 
 BOUND_POLICIES = ("paper", "table4", "wide")
 PAPER_BOUNDED_ALGORITHMS = frozenset({"mpso", "aco", "ica"})
@@ -48,17 +48,28 @@ def bounds_for(algorithm: str, bound_policy: str = "paper") -> np.ndarray:
 # the cost of a candidate outside the parameter domain: the divergence penalty at t = 0
 OUT_OF_DOMAIN_COST = 2.0 * K.DIVERGED_COST
 
+# The scenarios a race (HelicopterProblem.race) simulates first, for each profile's scenario set:
+# the one most often a candidate's worst. Measured over the second half of a PSO run (pop 30, 40
+# iterations, worst-case cost with effort 0.01): rig mass_1_1 53 %, disturbance_rig 38 %; paper
+# disturbance 50 %, mass_1_5 32 %. Leading with it cut the simulated time of a raced PSO run 2.3x
+# (rig) and 2.0x (paper), against 1.2x with all four scenarios side by side from the start
+# (docs/BENCHMARKS.md, "Exact racing"). Only the work depends on it: the decisions never do.
+RACE_LEADS: dict[tuple[str, ...], tuple[str, ...]] = {PAPER_SCENARIOS: ("disturbance",),
+                                                      RIG_SCENARIOS: ("mass_1_1",)}
+
 
 class HelicopterProblem:
     """Callable objective ``X (n, 25) -> (n,)`` with the cost (a CostSpec), the model options and
     the bound policy fixed. The cost's fields may also be given one by one
     (``HelicopterProblem(robust=True, effort_weight=0.01)``) and read back as attributes
     (``problem.robust``); ``controller="pid"``: X holds the 9 PID gains (the baseline tuned on the
-    same cost); ``robust_scenarios`` (not a request field) replaces the robust cost's four."""
+    same cost); ``robust_scenarios`` (not a request field) replaces the robust cost's four;
+    ``race_lead`` the scenarios a race simulates first (default: RACE_LEADS for those scenarios)."""
 
     def __init__(self, cost: CostSpec | None = None, *, options: ModelOptions | None = None,
                  bound_policy: str = "paper", controller: str = "fuzzy",
-                 robust_scenarios: tuple[str, ...] = ROBUST_SCENARIOS, **cost_fields: Any) -> None:
+                 robust_scenarios: tuple[str, ...] = ROBUST_SCENARIOS, race_lead: tuple[str, ...] | None = None,
+                 **cost_fields: Any) -> None:
         unknown = sorted(set(cost_fields) - set(COST_FIELD_NAMES))
         if unknown:
             raise TypeError(f"HelicopterProblem() got an unexpected keyword argument {unknown[0]!r}")
@@ -75,6 +86,12 @@ class HelicopterProblem:
         names = self.robust_scenarios if self.cost.robust else (self.cost.scenario,)
         self._packed: list[PackedProblem] = [self._pack(name, self.options) for name in names]
         self._packed_half: list[PackedProblem] = []
+        self.simulated_seconds = 0.0  # simulated time of every simulation this objective ran (its work)
+        lead = RACE_LEADS.get(self.robust_scenarios, ()) if race_lead is None else tuple(race_lead)
+        unknown = [name for name in lead if name not in names]
+        if unknown and race_lead is not None:
+            raise CostOptionError("race_lead", f"must name scenarios of the cost {list(names)}, got {unknown[0]!r}")
+        self.race_lead = tuple(names.index(name) for name in lead if name in names)  # a race's first scenarios
         if self.cost.step_check:
             refined = self.options.refined()
             self._packed_half = [self._pack(name, refined) for name in names]
@@ -109,13 +126,42 @@ class HelicopterProblem:
     def bounds_for(self, algorithm: str) -> np.ndarray:
         return bounds_for(algorithm, self.bound_policy)
 
-    def _aggregate_cost(self, X: np.ndarray, packs: list[PackedProblem]) -> np.ndarray:
-        costs = batch_cost(X, packed=packs[0], controller=self.controller)
-        worst = self.cost.robust_aggregate == "worst"
-        for packed in packs[1:]:
-            other = batch_cost(X, packed=packed, controller=self.controller)
-            costs = np.maximum(costs, other) if worst else costs + other
-        return costs if worst else costs / len(packs)
+    def _aggregate(self, X: np.ndarray, packs: list[PackedProblem],
+                   thresholds: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """(costs, raced): the worst (or mean) over ``packs`` of every row, the scenarios side by
+        side (batch_cost_scenarios), the aggregate formed in scenario order as one scenario after
+        another forms it. With ``thresholds`` the rows race in two stages: the lead scenarios
+        (race_lead) first, then the rest for the rows that have not lost."""
+        mean = self.cost.robust_aggregate == "mean" and len(packs) > 1
+        n, n_scen = X.shape[0], len(packs)
+        known = np.full((n, n_scen), np.nan)
+        lead = [s for s in self.race_lead if s < n_scen] if thresholds is not None else []
+        raced = np.zeros(n, dtype=bool)
+        bounds = np.zeros(n)
+        rows = np.arange(n)
+        if 0 < len(lead) < n_scen:
+            first = np.zeros((n, n_scen))  # 0: a scenario not begun counts 0 in the bound
+            first[:, lead] = np.nan
+            answer = self._batch(X, packs, thresholds, mean, first)
+            known[:, lead] = answer.costs[:, lead]
+            raced, bounds = answer.raced.copy(), answer.bounds.copy()
+            rows = np.flatnonzero(~raced)
+        if rows.size:
+            answer = self._batch(X[rows], packs, None if thresholds is None else thresholds[rows], mean, known[rows])
+            known[rows] = answer.costs
+            raced[rows], bounds[rows] = answer.raced, answer.bounds
+        costs = known[:, 0].copy()
+        for s in range(1, n_scen):
+            costs = costs + known[:, s] if mean else np.maximum(costs, known[:, s])
+        if mean:
+            costs = costs / n_scen
+        return np.where(raced, bounds, costs), raced
+
+    def _batch(self, X: np.ndarray, packs: list[PackedProblem], thresholds: np.ndarray | None, mean: bool,
+               known: np.ndarray) -> Any:
+        answer = batch_cost_scenarios(X, packs, thresholds, mean=mean, known=known)
+        self.simulated_seconds += float(answer.steps.sum()) * float(packs[0].opt[K.OPT_DT])
+        return answer
 
     def in_domain(self, X: np.ndarray) -> np.ndarray:
         """(n,) bools: the candidates heli_core.simulate would accept (finite, within
@@ -139,9 +185,9 @@ class HelicopterProblem:
             if inside.any():
                 costs[inside] = self(X[inside])
             return costs
-        costs = self._aggregate_cost(X, self._packed)
+        costs, _ = self._aggregate(X, self._packed, None)
         if self._packed_half:
-            refined = self._aggregate_cost(X, self._packed_half)
+            refined, _ = self._aggregate(X, self._packed_half, None)
             moved = np.abs(refined - costs)
             costs = np.maximum(costs, refined)
             if self.cost.step_tolerance is not None:  # a step-dependent controller is not one to publish
@@ -149,48 +195,39 @@ class HelicopterProblem:
         return costs
 
     def race(self, X: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Exact racing (issue 26, the protocol; no optimizer calls it yet): (costs, raced). A
-        candidate may stop simulating once its cost is known to exceed its threshold: raced[i]
-        is then True and costs[i] a lower bound above thresholds[i] (below the exact cost), so
-        every comparison against the threshold decides as the exact cost would. Every other
-        cost is bit for bit __call__'s. Races the worst-case robust cost and the single
-        scenario's (scenario by scenario: a candidate that lost on one is not simulated on the
-        next, nor with the step check's half step); the mean over scenarios and the PID are
-        computed exactly."""
+        """Exact racing (issue 26): (costs, raced). A candidate may stop simulating once its cost
+        is known to exceed its threshold: raced[i] is then True and costs[i] a lower bound above
+        thresholds[i] (at most the exact cost), so every comparison against the threshold decides
+        as the exact cost would. Every other cost is bit for bit __call__'s. All scenarios run
+        side by side, and a candidate that lost in one leaves them all (its worst or mean cost
+        is bounded by what it has so far in each); the step check's half-step simulations run
+        only for the candidates that did not lose at the full step. The PID (its gains run one
+        candidate at a time) is computed exactly."""
         X = np.atleast_2d(X)
         limits = np.broadcast_to(np.asarray(thresholds, dtype=np.float64), (X.shape[0],)).copy()
         raced = np.zeros(X.shape[0], dtype=bool)
-        if self.controller != "fuzzy" or (self.cost.robust and self.cost.robust_aggregate == "mean"):
+        if self.controller != "fuzzy":
             return self(X), raced
         costs = np.full(X.shape[0], OUT_OF_DOMAIN_COST)
-        live = self.in_domain(X)
-        if not live.any():
+        live = np.flatnonzero(self.in_domain(X))
+        if live.size == 0:
             return costs, raced
-        base = self._race_worst(X, limits, live, raced, self._packed)
-        costs[live] = base[live]
+        base, lost = self._aggregate(X[live], self._packed, limits[live])
+        costs[live] = base
+        raced[live] = lost
         if self._packed_half:
-            exact = live & ~raced
-            refined = self._race_worst(X, limits, exact, raced, self._packed_half)
-            both = exact & ~raced  # simulated to the end at both steps: the exact cost of __call__
-            costs[exact] = np.maximum(base[exact], refined[exact])
-            if self.cost.step_tolerance is not None:
-                moved = np.abs(refined[both] - base[both])
-                costs[both] = costs[both] + np.where(moved > self.cost.step_tolerance, STEP_PENALTY, 0.0)
+            rows = live[~lost]  # exact at the full step: the half step decides the rest
+            if rows.size:
+                refined, lost_half = self._aggregate(X[rows], self._packed_half, limits[rows])
+                full = costs[rows]
+                costs[rows] = np.maximum(full, refined)
+                raced[rows] = lost_half
+                if self.cost.step_tolerance is not None:
+                    both = ~lost_half  # simulated to the end at both steps: the exact cost of __call__
+                    moved = np.abs(refined[both] - full[both])
+                    costs[rows[both]] = costs[rows[both]] + np.where(moved > self.cost.step_tolerance,
+                                                                     STEP_PENALTY, 0.0)
         return costs, raced
-
-    def _race_worst(self, X: np.ndarray, limits: np.ndarray, live: np.ndarray, raced: np.ndarray,
-                    packs: list[PackedProblem]) -> np.ndarray:
-        """The worst over ``packs`` of the rows in ``live``, scenario by scenario, each pass raced
-        against ``limits``; a row that races leaves (raced set) with the worst it reached."""
-        worst = np.full(X.shape[0], -np.inf)
-        for packed in packs:
-            rows = np.flatnonzero(live & ~raced)
-            if rows.size == 0:
-                break
-            costs, lost = batch_cost_raced(X[rows], limits[rows], packed)
-            worst[rows] = np.maximum(worst[rows], costs)
-            raced[rows[lost]] = True
-        return worst
 
     def to_dict(self) -> dict[str, Any]:
         """The run files' "problem": the cost's fields flat beside options and bound_policy."""

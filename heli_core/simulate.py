@@ -317,5 +317,32 @@ def batch_cost_raced(X: np.ndarray, thresholds: np.ndarray, packed: PackedProble
                                     numba.get_num_threads(), np.asarray(thresholds, dtype=np.float64))
 
 
-__all__ = ["simulate", "cost", "batch_cost", "batch_cost_raced", "SimulationResult", "pack", "PackedProblem",
+@dataclass(frozen=True)
+class ScenarioCosts:
+    """batch_cost_scenarios's answer: each row's cost in each scenario, and what racing did."""
+
+    costs: np.ndarray  # (n, S): exact where the row finished; partial where it raced
+    raced: np.ndarray  # (n,) bools: the row stopped, its aggregate cost known to exceed its threshold
+    bounds: np.ndarray  # (n,): a raced row's lower bound of its aggregate (worst or mean) cost
+    steps: np.ndarray  # (n, S): samples simulated (the work; a row run one at a time counts them all)
+
+
+def batch_cost_scenarios(X: np.ndarray, packs: list[PackedProblem], thresholds: np.ndarray | None = None,
+                         mean: bool = False, known: np.ndarray | None = None) -> ScenarioCosts:
+    """batch_cost of every row in every scenario of ``packs`` (one options set: the same opt and
+    eta; each its plant and disturbances), one lane per (row, scenario), and exact racing of the
+    rows' worst (``mean``: mean) cost against ``thresholds`` (kernel.population_costs_scenarios);
+    ``known`` (n, S): costs already simulated, NaN where to simulate."""
+    X = np.ascontiguousarray(np.atleast_2d(X), dtype=np.float64)
+    first = packs[0]
+    if any(not (np.array_equal(p.opt, first.opt) and np.array_equal(p.eta, first.eta)) for p in packs[1:]):
+        raise ValueError("batch_cost_scenarios: every pack must share the options (opt, eta)")
+    plants = np.stack([p.plant for p in packs])
+    dists = np.stack([np.concatenate((p.dist_start, p.dist_mag)) for p in packs])
+    limits = None if thresholds is None else np.asarray(thresholds, dtype=np.float64)
+    return ScenarioCosts(*K.population_costs_scenarios(X, plants, first.eta, first.opt, dists,
+                                                       numba.get_num_threads(), limits, mean, known))
+
+
+__all__ = ["simulate", "cost", "batch_cost", "batch_cost_raced", "batch_cost_scenarios", "ScenarioCosts", "SimulationResult", "pack", "PackedProblem",
            "PARAM_NAMES", "CONTROLLERS", "PID_PRESET_NAME"]

@@ -23,7 +23,7 @@ from .mathfn import cos_poly, exp_poly
 from .decoupling import floored_cos, pitch_reference_inline, thrust_sign, total_thrust
 from .fuzzy import FIRING_CUTOFF, INPUT_CLAMP, pack_fuzzy_coef
 from .plant import accelerations_inline, plant_rk4, plant_rk4_lagged, rotor_forces
-from .scenario import disturbance_torques, reference, step_disturbances
+from .scenario import reference
 from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, noise_sample, quantized, reads_measured
 
 
@@ -139,18 +139,13 @@ def _inputs_lanes(n: int, e: np.ndarray, de: np.ndarray, k: np.ndarray, p12: np.
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
-               opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray, dy: np.ndarray, sig: np.ndarray,
-               phi: np.ndarray) -> None:
-    """closed_loop_rhs (fuzzy) for every lane: dy, and the signals the cost needs in sig."""
+def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, lp: np.ndarray, eta: np.ndarray,
+               opt: np.ndarray, ld: np.ndarray, dy: np.ndarray, sig: np.ndarray, phi: np.ndarray) -> None:
+    """closed_loop_rhs (fuzzy) for every lane: dy, and the signals the cost needs in sig. Each
+    lane has its own plant (lp, PLANT_SIZE rows) and step disturbances (ld, _lane_disturbances):
+    lanes of different scenarios run side by side."""
     r_eps, dr_eps, r_psi, dr_psi = reference(t, opt)
-    d_roll, d_pitch, d_yaw = step_disturbances(t, dist_start, dist_mag)
     on_angles = opt[OPT_DIST_ANGLE] > 0.5
-    a_roll, a_pitch, a_yaw = d_roll, d_pitch, d_yaw
-    if on_angles:
-        d_roll = 0.0
-        d_pitch = 0.0
-        d_yaw = 0.0
     k_role = int(opt[OPT_K_ROLE])
     eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
     e_eps, de_eps, e_psi, de_psi = sig[L_E_EPS], sig[L_DE_EPS], sig[L_E_PSI], sig[L_DE_PSI]
@@ -158,6 +153,7 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
     x1, x2, s = sig[L_X1], sig[L_X2], sig[L_S]
     k_eps, k_psi, k_theta, p12, p22 = coef[0], coef[1], coef[2], coef[C_P12], coef[C_P22]
     for j in range(n):
+        a_roll, _, a_yaw = _lane_disturbances(t, ld, j)
         em = eps[j] + a_roll if on_angles else eps[j]
         pm = psi[j] + a_yaw if on_angles else psi[j]
         e_eps[j] = em - r_eps
@@ -182,7 +178,7 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
         theta_d = pitch_reference_inline(v1[j], v2[j], cos_eps, sgn, lim)
         dtheta_d = bw * (theta_d - z_filter[j]) if filtered else 0.0
         dz_filter[j] = dtheta_d
-        thm = theta[j] + a_pitch if on_angles else theta[j]
+        thm = theta[j] + _lane_disturbances(t, ld, j)[1] if on_angles else theta[j]
         e_theta[j] = thm - theta_d
         de_theta[j] = dtheta[j] - dtheta_d
         cos_l[j] = cos_eps
@@ -210,7 +206,7 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
     if opt[OPT_SAMPLED] < 0.5:
         dd_e, dd_t, dd_p = dy[Y_DEPS], dy[Y_DTHETA], dy[Y_DPSI]
         d_e, d_t, d_p = dy[Y_EPS], dy[Y_THETA], dy[Y_PSI]
-        _accelerations_lanes(n, eps, theta, u1a, u2a, plant, d_roll, d_pitch, d_yaw, dd_e, dd_t, dd_p)
+        _accelerations_lanes(n, t, eps, theta, u1a, u2a, lp, ld, on_angles, dd_e, dd_t, dd_p)
         for j in range(n):
             d_e[j] = deps[j]
             d_t[j] = dtheta[j]
@@ -218,42 +214,63 @@ def _rhs_lanes(n: int, t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndar
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _accelerations_lanes(n: int, eps: np.ndarray, theta: np.ndarray, u1: np.ndarray, u2: np.ndarray,
-                         plant: np.ndarray, torque_roll: float, torque_pitch: float, torque_yaw: float,
-                         dd_eps: np.ndarray, dd_theta: np.ndarray, dd_psi: np.ndarray) -> None:
-    """plant_accelerations (eq. 1) for every lane."""
+def _lane_disturbances(t: float, ld: np.ndarray, j: int) -> tuple[float, float, float]:
+    """step_disturbances of lane j: ld holds each lane's dist_start (rows 0-2) and dist_mag (3-5)."""
+    return (ld[3, j] if t >= ld[0, j] else 0.0, ld[4, j] if t >= ld[1, j] else 0.0,
+            ld[5, j] if t >= ld[2, j] else 0.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lane_plant(lp: np.ndarray, j: int) -> tuple[float, float, float, float, float, float]:
+    """Lane j's plant as the tuple plant_rk4 and accelerations_inline index as they index the array."""
+    return lp[0, j], lp[1, j], lp[2, j], lp[3, j], lp[4, j], lp[5, j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accelerations_lanes(n: int, t: float, eps: np.ndarray, theta: np.ndarray, u1: np.ndarray, u2: np.ndarray,
+                         lp: np.ndarray, ld: np.ndarray, on_angles: bool, dd_eps: np.ndarray,
+                         dd_theta: np.ndarray, dd_psi: np.ndarray) -> None:
+    """plant_accelerations (eq. 1) for every lane, each with its plant and its torques at t."""
     for j in range(n):
-        dd_eps[j], dd_theta[j], dd_psi[j] = accelerations_inline(eps[j], theta[j], u1[j], u2[j], plant,
+        torque_roll, torque_pitch, torque_yaw = _lane_disturbances(t, ld, j)
+        if on_angles:
+            torque_roll, torque_pitch, torque_yaw = 0.0, 0.0, 0.0
+        dd_eps[j], dd_theta[j], dd_psi[j] = accelerations_inline(eps[j], theta[j], u1[j], u2[j], _lane_plant(lp, j),
                                                                   torque_roll, torque_pitch, torque_yaw)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _plant_rk4_lanes(n: int, y: np.ndarray, t: float, h: float, u1: np.ndarray, u2: np.ndarray,
-                     plant: np.ndarray, opt: np.ndarray, dist_start: np.ndarray, dist_mag: np.ndarray) -> None:
+                     lp: np.ndarray, opt: np.ndarray, ld: np.ndarray) -> None:
     """plant_rk4_step for every lane: one loop over the lanes, plant_rk4 inside it."""
-    torque_roll, torque_pitch, torque_yaw = disturbance_torques(t + 0.5 * h, opt, dist_start, dist_mag)
+    on_angles = opt[OPT_DIST_ANGLE] > 0.5
     eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
     for j in range(n):
+        torque_roll, torque_pitch, torque_yaw = _lane_disturbances(t + 0.5 * h, ld, j)
+        if on_angles:
+            torque_roll, torque_pitch, torque_yaw = 0.0, 0.0, 0.0
         eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j] = plant_rk4(
-            eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, u1[j], u2[j], plant,
+            eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, u1[j], u2[j], _lane_plant(lp, j),
             torque_roll, torque_pitch, torque_yaw)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _plant_rk4_lagged_lanes(n: int, y: np.ndarray, forces: np.ndarray, t: float, h: float, u1: np.ndarray,
-                            u2: np.ndarray, plant: np.ndarray, opt: np.ndarray, dist_start: np.ndarray,
-                            dist_mag: np.ndarray) -> None:
+                            u2: np.ndarray, lp: np.ndarray, opt: np.ndarray, ld: np.ndarray) -> None:
     """plant_rk4_lagged_step for every lane: the commands are the applied u1, u2's forces."""
-    torque_roll, torque_pitch, torque_yaw = disturbance_torques(t + 0.5 * h, opt, dist_start, dist_mag)
+    on_angles = opt[OPT_DIST_ANGLE] > 0.5
     eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
     f_front, f_back = forces[0], forces[1]
     lag_half, lag_full = opt[OPT_LAG_HALF], opt[OPT_LAG_FULL]
     for j in range(n):
+        torque_roll, torque_pitch, torque_yaw = _lane_disturbances(t + 0.5 * h, ld, j)
+        if on_angles:
+            torque_roll, torque_pitch, torque_yaw = 0.0, 0.0, 0.0
         c_front = 0.5 * (u1[j] + u2[j])
         c_back = 0.5 * (u1[j] - u2[j])
         (eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], f_front[j], f_back[j]) = plant_rk4_lagged(
             eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, f_front[j], f_back[j], c_front, c_back,
-            lag_half, lag_full, plant, torque_roll, torque_pitch, torque_yaw)
+            lag_half, lag_full, _lane_plant(lp, j), torque_roll, torque_pitch, torque_yaw)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -309,60 +326,116 @@ def _swap_columns(a: np.ndarray, i: int, j: int) -> None:
 def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                       dist_start: np.ndarray, dist_mag: np.ndarray) -> np.ndarray:
     """closed_loop_cost of every row of X (25-parameter fuzzy vectors; continuous RK4 or
-    sampled loop), all rows stepped together on this thread.
-
-    The lanes are padded to a multiple of LANE_MULTIPLE with copies of the first row, and the
-    loops run over the live lanes rounded up to that multiple: padding and diverged lanes (swapped
-    behind the live ones) are computed along and never read."""
-    out, _ = fuzzy_costs_lanes_raced(X, plant, eta, opt, dist_start, dist_mag, np.full(X.shape[0], np.inf))
-    return out
+    sampled loop), all rows stepped together on this thread (fuzzy_costs_scenarios with one
+    scenario and no thresholds)."""
+    out, _, _, _ = fuzzy_costs_scenarios(X, plant.reshape(1, -1), eta, opt,
+                                         np.concatenate((dist_start, dist_mag)).reshape(1, -1),
+                                         np.full(X.shape[0], np.inf), False, np.full((X.shape[0], 1), np.nan))
+    return out[:, 0].copy()
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def fuzzy_costs_lanes_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                             dist_start: np.ndarray, dist_mag: np.ndarray,
                             thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """fuzzy_costs_lanes with a threshold per row (exact racing, issue 26): every RACE_EVERY
-    samples a lane whose lower bound of the final cost, sqrt(sum of squares so far / samples) +
-    lambda IACS so far / T, is above its row's threshold leaves the lanes, as a diverged one does.
-    Returns (costs, raced): a raced row's cost is that bound (below its exact cost, above its
-    threshold); every other row's is bit for bit closed_loop_cost's. An infinite threshold never
-    races."""
+    """fuzzy_costs_lanes with a threshold per row (fuzzy_costs_scenarios with one scenario):
+    (costs, raced), a raced row's cost its bound."""
+    out, raced, bounds, _ = fuzzy_costs_scenarios(X, plant.reshape(1, -1), eta, opt,
+                                                  np.concatenate((dist_start, dist_mag)).reshape(1, -1),
+                                                  thresholds, False, np.full((X.shape[0], 1), np.nan))
+    costs = out[:, 0].copy()
+    for i in range(X.shape[0]):
+        if raced[i]:
+            costs[i] = bounds[i]
+    return costs, raced
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                          dists: np.ndarray, thresholds: np.ndarray, mean: bool,
+                          known: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """closed_loop_cost of every row of X in each of S scenarios (plants (S, PLANT_SIZE), dists
+    (S, 6): dist_start then dist_mag), one lane per (row, scenario), all stepped together on
+    this thread, and exact racing (issue 26) against a threshold per row.
+
+    Every RACE_EVERY samples (and when a lane diverges) a row's lower bound of its aggregate
+    cost is formed: each scenario's cost so far, sqrt(sum of squares / samples) + lambda IACS /
+    T, or the exact cost of a lane that ended, then their worst (or, with ``mean``, their mean,
+    summed in scenario order as the exact aggregate is). A row whose bound is above its
+    threshold has lost: all its lanes leave, as a diverged lane does. Each of these terms only
+    grows with time in floating point too, so the bound never exceeds the exact aggregate.
+
+    ``known`` (rows, S): a row's cost in a scenario already simulated (a finite value: that pair
+    gets no lane, and the bound reads the value), NaN for the pairs to simulate. The bound
+    counts a pair neither known nor simulated yet as 0.
+
+    Returns (costs (rows, S), raced (rows,), bounds (rows,), steps (rows, S)): a finished lane's
+    cost bit for bit closed_loop_cost's; a raced row's bound (above its threshold, at most its
+    exact aggregate); the samples each lane simulated (the work). An infinite threshold never
+    races. The lanes are padded to a multiple of LANE_MULTIPLE with copies of the first, and the
+    loops run over the live lanes rounded up to that multiple: padding and lanes that left
+    (swapped behind the live ones) are computed along and never read."""
     rows = X.shape[0]
-    lanes = _padded(rows)
+    n_scen = plants.shape[0]
+    pairs = rows * n_scen
+    flat_known = known.reshape(pairs)
+    n_lanes = 0  # pairs to simulate
+    for p in range(pairs):
+        n_lanes += np.isnan(flat_known[p])
+    lanes = _padded(max(n_lanes, 1))
     q = opt[OPT_LYAP_Q]
     coef = np.empty((COEF_FUZZY_SIZE, lanes))
+    lp = np.empty((plants.shape[1], lanes))
+    ld = np.empty((6, lanes))
+    pair = np.empty(lanes, dtype=np.int64)  # (row, scenario) of each lane, row * n_scen + scenario
+    out = np.zeros(pairs + 1)  # by pair (the last: the padding lanes')
+    steps = np.zeros(pairs + 1, dtype=np.int64)  # by pair
+    ended = np.zeros(pairs + 1, dtype=np.bool_)  # by pair: known, or the lane left diverged (its cost exact)
+    j = 0
+    for p in range(pairs):
+        if np.isnan(flat_known[p]):
+            pair[j] = p
+            j += 1
+        else:
+            out[p] = flat_known[p]
+            ended[p] = True
+    first = pair[0] if n_lanes > 0 else 0
+    for j in range(n_lanes, lanes):  # padding: copies of the first lane, their pair the spare one
+        pair[j] = pairs
     for j in range(lanes):
-        c = pack_fuzzy_coef(X[j if j < rows else 0], q)
+        src = pair[j] if j < n_lanes else first
+        c = pack_fuzzy_coef(X[src // n_scen], q)
         for r in range(COEF_FUZZY_SIZE):
             coef[r, j] = c[r]
+        for r in range(plants.shape[1]):
+            lp[r, j] = plants[src % n_scen, r]
+        for r in range(6):
+            ld[r, j] = dists[src % n_scen, r]
     state = np.zeros((6, N_STATE_FUZZY, lanes))  # y, k1..k4, ytmp
     signals = np.zeros((2, N_LSIG, lanes))  # sig, scratch
     work = np.zeros((N_WORK, lanes))  # phi (with its max and sum), sums
     bad = np.zeros(lanes, dtype=np.bool_)
-    row = np.arange(lanes)  # row of X in each lane (padding lanes: rows >= X.shape[0])
-    out = np.empty(lanes)
     rates = np.zeros((3, lanes))  # the rate filters' states (rate_estimate), from rest
     forces = np.zeros((2, lanes))  # the rotors' lagged forces (motor_time_constant), from rest
-    limits = np.full(lanes, np.inf)  # by lane's row: padding rows never race
-    limits[:rows] = thresholds
-    raced = np.zeros(lanes, dtype=np.bool_)
-    _lanes_loop(rows, coef, plant, eta, opt, dist_start, dist_mag, state, signals, work, bad, row, out, rates,
-                forces, limits, raced)
-    return out[:rows].copy(), raced[:rows].copy()
+    raced = np.zeros(rows, dtype=np.bool_)
+    bounds = np.zeros(rows)
+    if n_lanes > 0:
+        _lanes_loop(rows, n_scen, n_lanes, coef, lp, eta, opt, ld, state, signals, work, bad, pair, out, steps,
+                    ended, rates, forces, thresholds, raced, bounds, mean)
+    return out[:pairs].copy().reshape(rows, n_scen), raced, bounds, steps[:pairs].copy().reshape(rows, n_scen)
 
 
 @njit(cache=True, error_model="numpy")
-def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
-                dist_start: np.ndarray, dist_mag: np.ndarray, state: np.ndarray, signals: np.ndarray,
-                work: np.ndarray, bad: np.ndarray, row: np.ndarray, out: np.ndarray, rates: np.ndarray,
-                forces: np.ndarray, limits: np.ndarray, raced: np.ndarray) -> None:
-    """fuzzy_costs_lanes's loop, on borrowed views of the arrays it allocated (see borrowed:
+def _lanes_loop(rows: int, n_scen: int, n_lanes: int, coef: np.ndarray, lp: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                ld: np.ndarray, state: np.ndarray, signals: np.ndarray, work: np.ndarray, bad: np.ndarray,
+                pair: np.ndarray, out: np.ndarray, steps: np.ndarray, ended: np.ndarray, rates: np.ndarray,
+                forces: np.ndarray, limits: np.ndarray, raced: np.ndarray, bounds: np.ndarray, mean: bool) -> None:
+    """fuzzy_costs_scenarios's loop, on borrowed views of the arrays it allocated (see borrowed:
     here the dozens of row views a step takes would each cost an atomic reference count)."""
-    coef, plant, eta, opt = borrowed(coef), borrowed(plant), borrowed(eta), borrowed(opt)
-    dist_start, dist_mag, state, signals = borrowed(dist_start), borrowed(dist_mag), borrowed(state), borrowed(signals)
-    work, bad, row, out, rates = borrowed(work), borrowed(bad), borrowed(row), borrowed(out), borrowed(rates)
-    forces, limits, raced = borrowed(forces), borrowed(limits), borrowed(raced)
+    coef, lp, eta, opt, ld = borrowed(coef), borrowed(lp), borrowed(eta), borrowed(opt), borrowed(ld)
+    state, signals, work, bad, pair = borrowed(state), borrowed(signals), borrowed(work), borrowed(bad), borrowed(pair)
+    out, steps, ended, rates, forces = borrowed(out), borrowed(steps), borrowed(ended), borrowed(rates), borrowed(forces)
+    limits, raced, bounds = borrowed(limits), borrowed(raced), borrowed(bounds)
     y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
     sig, scratch_sig = signals[0], signals[1]
     phi = work[W_PHI:W_SUMS]
@@ -374,12 +447,14 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
     limit = opt[OPT_DIVERGENCE_ANGLE]
     t_final = n_steps * dt
     weight = opt[OPT_EFFORT_WEIGHT]
-    n = rows  # live lanes: 0..n-1
+    n = n_lanes  # live lanes: 0..n-1
     sensing = sampled and reads_measured(opt)
     lagged = sampled and opt[OPT_MOTOR_LAG] > 0.5
     racing = False
-    for j in range(rows):
-        racing = racing or limits[j] < np.inf
+    for i in range(rows):
+        racing = racing or limits[i] < np.inf
+    partial = np.zeros(rows * n_scen)  # by pair: the race check's cost so far of each lane (0: not begun)
+    running = np.zeros(rows, dtype=np.bool_)  # by row: a lane of it still runs
     for k in range(n_steps + 1):
         width = _padded(n)  # lanes computed: the live ones and up to LANE_MULTIPLE - 1 more
         t = k * dt
@@ -387,13 +462,13 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
         e_eps, e_theta, e_psi = sig[L_E_EPS], sig[L_E_THETA], sig[L_E_PSI]
         if sensing:  # the controller reads the measured state (ytmp: unused by the sampled loop)
             _measure_lanes(width, y, ytmp, rates, opt, k)
-            _rhs_lanes(width, t, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+            _rhs_lanes(width, t, ytmp, coef, lp, eta, opt, ld, k1, sig, phi)
             for j in range(width):  # the cost's errors on the true angles (loop.true_errors)
                 e_eps[j] = e_eps[j] - (ytmp[Y_EPS, j] - y[Y_EPS, j])
                 e_theta[j] = e_theta[j] - (ytmp[Y_THETA, j] - y[Y_THETA, j])
                 e_psi[j] = e_psi[j] - (ytmp[Y_PSI, j] - y[Y_PSI, j])
         else:
-            _rhs_lanes(width, t, y, coef, plant, eta, opt, dist_start, dist_mag, k1, sig, phi)
+            _rhs_lanes(width, t, y, coef, lp, eta, opt, ld, k1, sig, phi)
         for j in range(width):
             sum_sq[j] += e_eps[j] ** 2 + e_theta[j] ** 2 + e_psi[j] ** 2
         if k == n_steps:
@@ -405,11 +480,9 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
             h = dt / substeps
             for m in range(substeps):
                 if lagged:
-                    _plant_rk4_lagged_lanes(width, y, forces, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt,
-                                            dist_start, dist_mag)
+                    _plant_rk4_lagged_lanes(width, y, forces, t + m * h, h, sig[L_U1A], sig[L_U2A], lp, opt, ld)
                 else:
-                    _plant_rk4_lanes(width, y, t + m * h, h, sig[L_U1A], sig[L_U2A], plant, opt, dist_start,
-                                     dist_mag)
+                    _plant_rk4_lanes(width, y, t + m * h, h, sig[L_U1A], sig[L_U2A], lp, opt, ld)
                 _limits_lanes(width, y, opt)
             for r in range(Y_FILTER, N_STATE_FUZZY):  # lanes innermost: contiguous, vectorized
                 for j in range(width):
@@ -422,63 +495,90 @@ def _lanes_loop(rows: int, coef: np.ndarray, plant: np.ndarray, eta: np.ndarray,
         else:
             h = 0.5 * dt
             _stage(width, ytmp, y, h, k1)
-            _rhs_lanes(width, t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k2, scratch_sig, phi)
+            _rhs_lanes(width, t + h, ytmp, coef, lp, eta, opt, ld, k2, scratch_sig, phi)
             _stage(width, ytmp, y, h, k2)
-            _rhs_lanes(width, t + h, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k3, scratch_sig, phi)
+            _rhs_lanes(width, t + h, ytmp, coef, lp, eta, opt, ld, k3, scratch_sig, phi)
             _stage(width, ytmp, y, dt, k3)
-            _rhs_lanes(width, t + dt, ytmp, coef, plant, eta, opt, dist_start, dist_mag, k4, scratch_sig, phi)
+            _rhs_lanes(width, t + dt, ytmp, coef, lp, eta, opt, ld, k4, scratch_sig, phi)
             for r in range(N_STATE_FUZZY):  # lanes innermost: contiguous, vectorized
                 for j in range(width):
                     y[r, j] += dt / 6.0 * (k1[r, j] + 2.0 * k2[r, j] + 2.0 * k3[r, j] + k4[r, j])
             _limits_lanes(width, y, opt)
-        if _any_diverged(n, y, limit, bad):
+        diverged = _any_diverged(n, y, limit, bad)
+        if diverged:
             j = 0
             while j < n:
                 if bad[j]:
                     t_end = (k + 1) * dt
                     cost = DIVERGED_COST * (2.0 - t_end / t_final)
-                    out[row[j]] = cost + weight * sums[1, j] / t_final if weight > 0.0 else cost
+                    out[pair[j]] = cost + weight * sums[1, j] / t_final if weight > 0.0 else cost
+                    steps[pair[j]] = k + 1
+                    ended[pair[j]] = True
                     n -= 1
                     if j != n:
-                        _drop_lane(j, n, y, coef, sums, rates, forces, row)
+                        _drop_lane(j, n, y, coef, sums, rates, forces, pair, lp, ld)
                         bad[j] = bad[n]
                     continue
                 j += 1
             if n == 0:
                 break
-        if racing and (k + 1) % RACE_EVERY == 0:
+        if racing and (diverged or (k + 1) % RACE_EVERY == 0):
+            for i in range(rows):
+                running[i] = False
+            for j in range(n):  # each live lane's cost so far, a lower bound of its cost
+                b = math.sqrt(sums[0, j] / (n_steps + 1))
+                if weight > 0.0:
+                    b += weight * sums[1, j] / t_final
+                partial[pair[j]] = b
+                running[pair[j] // n_scen] = True
+            for i in range(rows):  # each running row's bound, from its scenarios' in scenario order
+                if not running[i] or not limits[i] < np.inf:
+                    continue
+                bound = 0.0
+                for sc in range(n_scen):
+                    p = i * n_scen + sc
+                    v = out[p] if ended[p] else partial[p]
+                    if mean:
+                        bound = v if sc == 0 else bound + v
+                    else:
+                        bound = v if sc == 0 else max(bound, v)
+                if mean:
+                    bound = bound / n_scen
+                if bound > limits[i]:  # lost: its cost is at least the bound
+                    raced[i] = True
+                    bounds[i] = bound
             j = 0
             while j < n:
-                bound = math.sqrt(sums[0, j] / (n_steps + 1))
-                if weight > 0.0:
-                    bound += weight * sums[1, j] / t_final
-                if bound > limits[row[j]]:  # lost: its final cost is at least the bound
-                    out[row[j]] = bound
-                    raced[row[j]] = True
+                if raced[pair[j] // n_scen]:
+                    steps[pair[j]] = k + 1
                     n -= 1
                     if j != n:
-                        _drop_lane(j, n, y, coef, sums, rates, forces, row)
+                        _drop_lane(j, n, y, coef, sums, rates, forces, pair, lp, ld)
                     continue
                 j += 1
             if n == 0:
                 break
     for j in range(n):
         rmse = math.sqrt(sums[0, j] / (n_steps + 1))
-        out[row[j]] = rmse + weight * sums[1, j] / t_final if weight > 0.0 else rmse
+        out[pair[j]] = rmse + weight * sums[1, j] / t_final if weight > 0.0 else rmse
+        steps[pair[j]] = n_steps + 1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _drop_lane(j: int, last: int, y: np.ndarray, coef: np.ndarray, sums: np.ndarray, rates: np.ndarray,
-               forces: np.ndarray, row: np.ndarray) -> None:
-    """Lane j leaves: the last live lane takes its place (its states, coefficients, sums, row)."""
+               forces: np.ndarray, pair: np.ndarray, lp: np.ndarray, ld: np.ndarray) -> None:
+    """Lane j leaves: the last live lane takes its place (its states, coefficients, sums, plant,
+    disturbances, pair)."""
     _swap_columns(y, j, last)
     _swap_columns(coef, j, last)
     _swap_columns(sums, j, last)
     _swap_columns(rates, j, last)
     _swap_columns(forces, j, last)
-    moved = row[j]
-    row[j] = row[last]
-    row[last] = moved
+    _swap_columns(lp, j, last)
+    _swap_columns(ld, j, last)
+    moved = pair[j]
+    pair[j] = pair[last]
+    pair[last] = moved
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -535,45 +635,77 @@ def population_costs(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.
 def population_costs_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                            dist_start: np.ndarray, dist_mag: np.ndarray, threads: int,
                            thresholds: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """(costs, raced): closed_loop_cost of every row of X, bit-for-bit, spread over ``threads`` threads (the
-    caller passes numba.get_num_threads()): the fuzzy controller's continuous RK4 and sampled
-    loops in blocks of lanes (one block per thread, MIN_BLOCK_ROWS to MAX_LANES candidates a
-    block), anything else, and a population too small for a block, row by row.
+    """(costs, raced) of one scenario: population_costs_scenarios with S = 1, a raced row's cost
+    its bound."""
+    costs, raced, bounds, _ = population_costs_scenarios(
+        X, plant.reshape(1, -1), eta, opt, np.concatenate((dist_start, dist_mag)).reshape(1, -1), threads, thresholds)
+    return np.where(raced, bounds, costs[:, 0]), raced
 
-    Python threads, not a numba parfor: fuzzy_costs_lanes and closed_loop_cost release the GIL
-    (nogil), so the blocks run side by side all the same, and the warm-up has no parallel
-    function to compile (a parfor here cost 13 s of the one-time compile, and it needed both the
-    scalar and the lane trees compiled first, so it could not be compiled beside them).
 
-    ``thresholds`` (n,) or None: a block of lanes may stop a row once its cost is known to exceed
-    its threshold (fuzzy_costs_lanes_raced); that row's cost is then the bound and raced[i] is
-    True. Rows computed one at a time are always exact."""
+def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, opt: np.ndarray,
+                               dists: np.ndarray, threads: int, thresholds: np.ndarray | None,
+                               mean: bool = False, known: np.ndarray | None = None
+                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """closed_loop_cost of every row of X in each scenario (plants (S, 6), dists (S, 6): dist_start
+    then dist_mag), bit for bit, spread over ``threads`` threads (the caller passes
+    numba.get_num_threads()): (costs (n, S), raced (n,), bounds (n,), steps (n, S)) as
+    fuzzy_costs_scenarios returns them. The fuzzy controller's continuous RK4 and sampled loops
+    run in blocks of lanes, one lane per (row, scenario) (one block per thread, MIN_BLOCK_ROWS to
+    MAX_LANES lanes a block); anything else, and a batch too small for a block, row by row.
+
+    Python threads, not a numba parfor: the lane and scalar kernels release the GIL (nogil), so
+    the blocks run side by side all the same, and the warm-up has no parallel function to
+    compile (a parfor here cost 13 s of the one-time compile, and it needed both the scalar and
+    the lane trees compiled first, so it could not be compiled beside them).
+
+    ``thresholds`` (n,) or None: a block of lanes may stop a row once its worst (``mean``: mean)
+    cost over the scenarios is known to exceed its threshold (fuzzy_costs_scenarios). ``known``
+    (n, S) or None: costs already simulated (NaN: to simulate), as there. Rows computed one at a
+    time are exact, and count every sample as simulated."""
     X = np.ascontiguousarray(X, dtype=np.float64)
-    n = X.shape[0]
-    costs = np.empty(n)
+    if X.shape[0] == 0:
+        empty = np.zeros((0, plants.shape[0]))
+        return empty, np.zeros(0, dtype=bool), np.zeros(0), empty.astype(np.int64)
+    plants = np.ascontiguousarray(plants, dtype=np.float64)
+    dists = np.ascontiguousarray(dists, dtype=np.float64)
+    n, n_scen = X.shape[0], plants.shape[0]
+    costs = np.empty((n, n_scen))
     raced = np.zeros(n, dtype=bool)
-    args = (plant, eta, opt, dist_start, dist_mag)
+    bounds = np.zeros(n)
+    known = np.full((n, n_scen), np.nan) if known is None else np.ascontiguousarray(known, dtype=np.float64)
+    todo = np.isnan(known)
+    steps = np.where(todo, int(opt[OPT_N_STEPS]) + 1, 0).astype(np.int64)
+    limits = np.full(n, np.inf) if thresholds is None else np.ascontiguousarray(thresholds, dtype=np.float64)
     # a raced pass is often what the last pass left: a few candidates, still faster as lanes
-    rows = max(n, MIN_BLOCK_ROWS) if thresholds is not None and n >= RACE_MIN_LANE_ROWS else n
-    if lanes_apply(opt, rows):
-        blocks = max(1, min(max(threads, 1), n // MIN_BLOCK_ROWS), (n + MAX_LANES - 1) // MAX_LANES)
+    pairs = int(todo.sum())
+    lane_rows = max(pairs, MIN_BLOCK_ROWS) if thresholds is not None and pairs >= RACE_MIN_LANE_ROWS else pairs
+    if lanes_apply(opt, lane_rows):
+        per_block = max(1, int(MAX_LANES * n // max(pairs, 1)))  # rows per block at most
+        blocks = max(1, min(max(threads, 1), pairs // MIN_BLOCK_ROWS), (n + per_block - 1) // per_block)
+        blocks = min(blocks, n)
         spans = [(b * n // blocks, (b + 1) * n // blocks) for b in range(blocks)]
 
         def run(lo: int, hi: int) -> None:
-            if thresholds is None:  # the exact batch's entry point (the one heli_core.warmup compiles)
-                costs[lo:hi] = fuzzy_costs_lanes(X[lo:hi], *args)
-            else:
-                limits = np.array(thresholds[lo:hi], dtype=np.float64)  # a contiguous copy for the kernel
-                costs[lo:hi], raced[lo:hi] = fuzzy_costs_lanes_raced(X[lo:hi], *args, limits)
+            if thresholds is None and n_scen == 1:  # the exact batch's entry point (heli_core.warmup compiles it)
+                costs[lo:hi, 0] = fuzzy_costs_lanes(X[lo:hi], plants[0], eta, opt, dists[0, :3].copy(),
+                                                    dists[0, 3:].copy())
+                return
+            (costs[lo:hi], raced[lo:hi], bounds[lo:hi],
+             steps[lo:hi]) = fuzzy_costs_scenarios(X[lo:hi], plants, eta, opt, dists, limits[lo:hi].copy(), mean,
+                                                   known[lo:hi].copy())
     else:
         chunks = max(1, min(threads, n))
         spans = [(c * n // chunks, (c + 1) * n // chunks) for c in range(chunks)]
+        starts = [dists[s, :3].copy() for s in range(n_scen)]
+        mags = [dists[s, 3:].copy() for s in range(n_scen)]
 
         def run(lo: int, hi: int) -> None:
             for i in range(lo, hi):
-                costs[i] = closed_loop_cost(X[i], *args)
+                for sc in range(n_scen):
+                    costs[i, sc] = (closed_loop_cost(X[i], plants[sc], eta, opt, starts[sc], mags[sc])
+                                    if todo[i, sc] else known[i, sc])
     _spread(run, spans, threads)
-    return costs, raced
+    return costs, raced, bounds, steps
 
 
 def _spread(run: Callable[[int, int], None], spans: list[tuple[int, int]], threads: int) -> None:

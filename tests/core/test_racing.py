@@ -5,6 +5,8 @@ cost, so every comparison against the threshold decides as the exact cost would.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -50,25 +52,53 @@ def test_the_kernel_races_lanes_without_moving_a_finished_cost(profile, preset, 
 @pytest.mark.parametrize("cost", [
     {"robust": True, "robust_aggregate": "worst", "effort_weight": 0.01},
     {"robust": True, "robust_aggregate": "worst", "effort_weight": 0.01, "step_check": True, "step_tolerance": 1e-3},
-    {"scenario": "mass_1_1"}], ids=["worst", "worst-step-check", "one-scenario"])
-def test_the_problem_races_scenario_by_scenario_and_decides_as_the_exact_cost(cost):
-    problem = HelicopterProblem(options=options_for_profile("rig", SHORT), robust_scenarios=profile_scenarios("rig"),
+    {"robust": True, "robust_aggregate": "mean"},
+    {"robust": True, "robust_aggregate": "mean", "effort_weight": 0.01, "step_check": True},
+    {"scenario": "mass_1_1"}], ids=["worst", "worst-step-check", "mean", "mean-step-check", "one-scenario"])
+@pytest.mark.parametrize("profile, preset", [("paper", "helitune_de"), ("rig", "rig_mpso")])
+def test_the_problem_races_every_scenario_at_once_and_decides_as_the_exact_cost(cost, profile, preset):
+    problem = HelicopterProblem(options=options_for_profile(profile, SHORT), robust_scenarios=profile_scenarios(profile),
                                 **cost)
-    X = _population(36, "rig_mpso", seed=2)
+    X = _population(36, preset, seed=2)
     X[0, 0] = -1.0  # out of the domain: its fixed cost, never simulated
     exact = problem(X)
-    thresholds = np.full(len(X), np.median(exact))
+    # the step penalty comes after the race (a bound cannot see it): thresholds from the costs without it
+    unpenalized = exact if problem.step_tolerance is None else HelicopterProblem(
+        replace(problem.cost, step_tolerance=None), options=problem.options, robust_scenarios=problem.robust_scenarios)(X)
+    thresholds = np.full(len(X), np.median(unpenalized))
+    work = problem.simulated_seconds
     costs, raced = problem.race(X, thresholds)
+    raced_work = problem.simulated_seconds - work
     assert raced.any() and not raced.all() and costs[0] == OUT_OF_DOMAIN_COST
     _assert_exact_decisions(exact, costs, raced, thresholds)
+    assert 0.0 < raced_work < work  # the race simulated less than the exact batch
     assert np.array_equal(problem.race(X, np.inf)[0], exact)
 
 
-def test_the_mean_and_the_pid_are_not_raced():
-    mean = HelicopterProblem(options=options_for_profile("rig", SHORT), robust=True)
-    X = _population(20, "rig_mpso", seed=3)
-    costs, raced = mean.race(X, np.zeros(len(X)))
-    assert not raced.any() and np.array_equal(costs, mean(X))
+def test_the_scenario_lanes_are_the_scenarios_one_by_one():
+    """One lane per (candidate, scenario), side by side: each lane's cost is bit for bit that
+    scenario's own batch; a raced row's bound is above its threshold and at most its exact worst."""
+    options = options_for_profile("rig", SHORT)
+    packs = [pack(name, options) for name in profile_scenarios("rig")]
+    X = _population(20, "rig_mpso", seed=4)
+    one_by_one = np.column_stack([K.population_costs(X, p.plant, p.eta, p.opt, p.dist_start, p.dist_mag, 2)
+                                  for p in packs])
+    plants = np.stack([p.plant for p in packs])
+    dists = np.stack([np.concatenate((p.dist_start, p.dist_mag)) for p in packs])
+    costs, raced, _, steps = K.population_costs_scenarios(X, plants, packs[0].eta, packs[0].opt, dists, 2, None)
+    assert np.array_equal(costs, one_by_one) and not raced.any()
+    assert np.all(steps == int(packs[0].opt[K.OPT_N_STEPS]) + 1)
+    worst = one_by_one.max(axis=1)
+    thresholds = np.quantile(worst, 0.4) * np.ones(len(X))
+    costs, raced, bounds, steps = K.population_costs_scenarios(X, plants, packs[0].eta, packs[0].opt, dists, 2,
+                                                               thresholds)
+    assert raced.any() and np.array_equal(raced, worst > thresholds)
+    assert np.all(bounds[raced] > thresholds[raced]) and np.all(bounds[raced] <= worst[raced])
+    assert np.array_equal(costs[~raced], one_by_one[~raced])
+    assert np.all(steps[raced] < int(packs[0].opt[K.OPT_N_STEPS]) + 1)  # all its scenarios stopped
+
+
+def test_the_pid_is_not_raced():
     pid = HelicopterProblem(options=options_for_profile("rig", SHORT), controller="pid")
     gains = np.vstack([np.full(9, g) for g in (1.0, 2.0, 3.0)])
     costs, raced = pid.race(gains, np.zeros(3))
