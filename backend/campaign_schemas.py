@@ -69,6 +69,9 @@ class CampaignEstimate(BaseModel):
     runs: int
     evaluations: int = Field(description="simulations of every run, counted by stepping each solver")
     seconds_per_evaluation: float = Field(description="[s] wall, numba over every core, measured now")
+    race_factor: float = Field(description="a raced simulation's share of an exact one's time, measured in the "
+                                           "same probe (1: no run races)")
+    raced_runs: int = Field(description="runs of a race-safe algorithm with racing on")
     optimizer_seconds: float = Field(description="[s] the solvers' own work, summed over the runs")
     workers: int = Field(description="runs at once: the workers (at most HELITUNE_CAMPAIGN_MAX_ACTIVE_JOBS)")
     cores: int

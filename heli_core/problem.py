@@ -48,14 +48,15 @@ def bounds_for(algorithm: str, bound_policy: str = "paper") -> np.ndarray:
 # the cost of a candidate outside the parameter domain: the divergence penalty at t = 0
 OUT_OF_DOMAIN_COST = 2.0 * K.DIVERGED_COST
 
-# The scenarios a race (HelicopterProblem.race) simulates first, for each profile's scenario set:
-# the one most often a candidate's worst. Measured over the second half of a PSO run (pop 30, 40
-# iterations, worst-case cost with effort 0.01): rig mass_1_1 53 %, disturbance_rig 38 %; paper
-# disturbance 50 %, mass_1_5 32 %. Leading with it cut the simulated time of a raced PSO run 2.3x
-# (rig) and 2.0x (paper), against 1.2x with all four scenarios side by side from the start
-# (docs/BENCHMARKS.md, "Exact racing"). Only the work depends on it: the decisions never do.
-RACE_LEADS: dict[tuple[str, ...], tuple[str, ...]] = {PAPER_SCENARIOS: ("disturbance",),
-                                                      RIG_SCENARIOS: ("mass_1_1",)}
+# The scenarios a race (HelicopterProblem.race) simulates first, one at a time, for each profile's
+# scenario set (the others then run side by side): those most often a candidate's worst. Measured
+# over the second half of a PSO run (pop 30, 40 iterations, worst-case cost with effort 0.01): rig
+# mass_1_1 53 %, disturbance_rig 38 %; paper disturbance 50 %, mass_1_5 32 %. On the rig that PSO
+# run simulated 2.7x less with both leads, 2.3x with mass_1_1 alone, 1.2x with all four side by
+# side from the start (docs/BENCHMARKS.md, "Exact racing"). Only the work depends on it: the
+# decisions never do.
+RACE_LEADS: dict[tuple[str, ...], tuple[str, ...]] = {PAPER_SCENARIOS: ("disturbance", "mass_1_5"),
+                                                      RIG_SCENARIOS: ("mass_1_1", "disturbance_rig")}
 
 
 class HelicopterProblem:
@@ -130,25 +131,24 @@ class HelicopterProblem:
                    thresholds: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """(costs, raced): the worst (or mean) over ``packs`` of every row, the scenarios side by
         side (batch_cost_scenarios), the aggregate formed in scenario order as one scenario after
-        another forms it. With ``thresholds`` the rows race in two stages: the lead scenarios
-        (race_lead) first, then the rest for the rows that have not lost."""
+        another forms it. With ``thresholds`` the rows race in stages: each scenario of race_lead
+        alone, in its order, then the rest side by side, each stage for the rows still in."""
         mean = self.cost.robust_aggregate == "mean" and len(packs) > 1
         n, n_scen = X.shape[0], len(packs)
         known = np.full((n, n_scen), np.nan)
-        lead = [s for s in self.race_lead if s < n_scen] if thresholds is not None else []
+        order = [s for s in self.race_lead if s < n_scen] if thresholds is not None else []
+        rest = [s for s in range(n_scen) if s not in order]
+        stages = [[s] for s in order] + ([rest] if rest else [])
         raced = np.zeros(n, dtype=bool)
         bounds = np.zeros(n)
-        rows = np.arange(n)
-        if 0 < len(lead) < n_scen:
-            first = np.zeros((n, n_scen))  # 0: a scenario not begun counts 0 in the bound
-            first[:, lead] = np.nan
-            answer = self._batch(X, packs, thresholds, mean, first)
-            known[:, lead] = answer.costs[:, lead]
-            raced, bounds = answer.raced.copy(), answer.bounds.copy()
+        for stage in stages or [rest]:
             rows = np.flatnonzero(~raced)
-        if rows.size:
-            answer = self._batch(X[rows], packs, None if thresholds is None else thresholds[rows], mean, known[rows])
-            known[rows] = answer.costs
+            if rows.size == 0:
+                break
+            todo = np.where(np.isnan(known[rows]), 0.0, known[rows])  # 0: a scenario not begun counts 0 in the bound
+            todo[:, stage] = np.nan
+            answer = self._batch(X[rows], packs, None if thresholds is None else thresholds[rows], mean, todo)
+            known[np.ix_(rows, stage)] = answer.costs[:, stage]
             raced[rows], bounds[rows] = answer.raced, answer.bounds
         costs = known[:, 0].copy()
         for s in range(1, n_scen):

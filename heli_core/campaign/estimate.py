@@ -16,6 +16,10 @@ The model, stated in ``describe()`` and docs/BENCHMARKS.md ("Campaign estimate")
   ``probe_seconds``, numba over every core of this process. The probe's candidates are a
   preset jittered inside the search bounds, so they run their whole simulated time: an
   upper bound for early iterations, where diverging candidates end early;
+- racing (issue 26): a race-safe algorithm's simulations cost ``race_factor`` of an exact one's,
+  measured in the same probe: a second set of candidates raced against thresholds at the
+  RACE_PROBE_QUANTILE of the first set's exact costs, so that as many candidates lose as do in
+  a long run (bench/bench_racing.py, docs/BENCHMARKS.md "Exact racing");
 - workers share the cores: each gets ``cores // workers`` numba threads (as the executors
   give), so a worker runs at that share of the probe's throughput;
 - a run resuming from a checkpoint counts only the iterations it has left;
@@ -38,12 +42,13 @@ import numpy as np
 
 from ..decision import DEFAULT_PRESET, PRESETS
 from ..task_pools import available_cores
-from ..optimize import create_solver
+from ..optimize import SOLVERS, create_solver
 from .config import CampaignConfig
 
 CONFIRM_ABOVE_SECONDS = 600.0  # the CLI asks (or says) before a campaign estimated longer than this
 PROBE_SECONDS = 2.0  # default length of the timed probe
 COUNT_ITERATIONS = 1000  # iterations stepped on the free objective (more are extrapolated)
+RACE_PROBE_QUANTILE = 0.15  # thresholds of the racing probe: 15 % of its candidates win, as in a long run
 
 
 @dataclass(frozen=True)
@@ -54,6 +59,8 @@ class CampaignEstimate:
     runs: int
     evaluations: int
     seconds_per_evaluation: float  # wall, numba over every core of one process
+    race_factor: float  # a raced simulation's share of an exact one's time (1: no run races)
+    raced_runs: int  # runs of a race-safe algorithm with racing on
     optimizer_seconds: float  # the solvers' own work, summed over the runs
     workers: int
     cores: int
@@ -65,10 +72,12 @@ class CampaignEstimate:
         return {**asdict(self), "text": self.describe()}
 
     def describe(self) -> str:
+        racing = (f", {self.raced_runs} of them racing at {self.race_factor:.2f} of that time"
+                  if self.raced_runs else "")
         return (f"about {format_duration(self.seconds)} (an estimate: {self.runs} run(s), "
                 f"{self.evaluations:,} simulations at {1e3 * self.seconds_per_evaluation:.1f} ms each over "
                 f"{self.cores} core(s) as measured just now in a {self.probe_seconds:.1f} s probe of this "
-                f"campaign's cost, on {self.workers} worker(s); the machine's load may change it)")
+                f"campaign's cost{racing}, on {self.workers} worker(s); the machine's load may change it)")
 
 
 def format_duration(seconds: float) -> str:
@@ -124,10 +133,12 @@ class Probe:
     evaluations: int
     seconds: float
     warm_up_seconds: float  # loading the kernels in a process (each worker pays it once)
+    race_factor: float = 1.0  # a raced evaluation's time over an exact one's (1.0: not probed)
 
 
-def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS) -> Probe:
-    """Time batches of the campaign's cost, at least one and for at least `probe_seconds`."""
+def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS, racing: bool = False) -> Probe:
+    """Time batches of the campaign's cost, at least one and for at least `probe_seconds`; with
+    ``racing``, as long again racing a second set of candidates (race_factor)."""
     problem = config.problem()
     X = probe_candidates(config, config.population)
     started = time.perf_counter()
@@ -135,11 +146,24 @@ def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS) 
     warm_up = time.perf_counter() - started
     done, started = 0, time.perf_counter()
     while True:
-        problem(X)
+        costs = problem(X)
         done += len(X)
         elapsed = time.perf_counter() - started
         if elapsed >= probe_seconds:
-            return Probe(elapsed / done, done, elapsed, warm_up)
+            break
+    factor = 1.0
+    if racing:
+        rivals = probe_candidates(config, config.population, seed=1)
+        thresholds = np.full(len(rivals), np.quantile(costs, RACE_PROBE_QUANTILE))
+        raced, started = 0, time.perf_counter()
+        while True:
+            problem.race(rivals, thresholds)
+            raced += len(rivals)
+            spent = time.perf_counter() - started
+            if spent >= probe_seconds:
+                break
+        factor = (spent / raced) / (elapsed / done)
+    return Probe(elapsed / done, done, elapsed, warm_up, factor)
 
 
 def schedule_seconds(durations: Sequence[float], workers: int) -> float:
@@ -166,17 +190,21 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
     if workers < 1:
         raise ValueError(f"workers: must be at least 1, got {workers}")
     per_run = {alg: evaluations_per_run(config, alg) for alg in dict.fromkeys(a for a, _ in runs)}
-    probe = probe_problem(config, probe_seconds)
+    races = {alg: bool(getattr(config, "racing", True)) and SOLVERS[alg].race_safe for alg in per_run}
+    probe = probe_problem(config, probe_seconds, racing=any(races.values()))
     share = min(max(1, cores // workers) / cores, 1.0 / workers)  # a worker's share of the probe's throughput
     evaluations = [per_run[alg][0] * f for (alg, _), f in zip(runs, left)]
     optimizer = [per_run[alg][1] * f for (alg, _), f in zip(runs, left)]
-    durations = [n * probe.seconds_per_evaluation / share + o for n, o in zip(evaluations, optimizer)]
+    factors = [probe.race_factor if races[alg] else 1.0 for alg, _ in runs]
+    durations = [n * probe.seconds_per_evaluation * r / share + o for n, o, r in zip(evaluations, optimizer, factors)]
     return CampaignEstimate(
         seconds=probe.warm_up_seconds + schedule_seconds(durations, workers), runs=len(runs),
         evaluations=int(round(sum(evaluations))), seconds_per_evaluation=probe.seconds_per_evaluation,
+        race_factor=probe.race_factor, raced_runs=sum(races[alg] for alg, _ in runs),
         optimizer_seconds=sum(optimizer), workers=workers, cores=cores,
         probe_seconds=probe.seconds, probe_evaluations=probe.evaluations, warm_up_seconds=probe.warm_up_seconds)
 
 
 __all__ = ["CampaignEstimate", "Probe", "estimate_campaign", "probe_problem", "format_duration",
-           "schedule_seconds", "evaluations_per_run", "CONFIRM_ABOVE_SECONDS", "PROBE_SECONDS"]
+           "schedule_seconds", "evaluations_per_run", "CONFIRM_ABOVE_SECONDS", "PROBE_SECONDS",
+           "RACE_PROBE_QUANTILE"]

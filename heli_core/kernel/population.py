@@ -39,15 +39,14 @@ from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, noise_sample, q
 # with the continuous RK4 loop or the sampled loop; the PID and the explicit-Euler loop go
 # through the scalar kernel, row by row.
 
-RACE_EVERY = 50  # samples between two checks of the racing bound (fuzzy_costs_lanes_raced)
-RACE_MIN_LANE_ROWS = 4  # a raced batch of at least this many rows runs as one block of lanes
-MAX_LANES = 64  # candidates stepped together by one thread; a larger population is split
-MIN_BLOCK_ROWS = 12  # fewer candidates per thread than this go one at a time: a block is padded to
-# 16 lanes, and 16 lanes cost what about 8 single simulations cost (docs/BENCHMARKS.md)
-LANE_MULTIPLE = 16  # lanes are padded to a multiple of this: LLVM's vector loop body takes whole
-# multiples of its width times its interleave and leaves the rest to a scalar remainder, which
-# with these functions is about three times slower per lane (measured: 30 lanes 3.22 ms on the
-# rig, 32 lanes 3.01 ms, before padding; our reading: 16 of the 30 ran vectorized)
+RACE_EVERY = 50  # samples between two checks of the racing bound (fuzzy_costs_scenarios)
+MAX_LANES = 64  # lanes stepped together by one thread; a larger batch is split
+MIN_BLOCK_ROWS = 4  # fewer lanes per thread than this go one at a time: 4 lanes cost 25.5 ms where one
+# candidate alone costs 7.8 ms (rig, 20 s; 2 lanes cost as much as 4), docs/BENCHMARKS.md "Exact racing"
+LANE_MULTIPLE = 4  # the lanes computed are the live ones rounded up to a multiple of this (one AVX2
+# vector of doubles): measured on the rig, 4 lanes 25.5 ms, 8 lanes 44.8 ms, 12 lanes 60.9 ms, 16
+# lanes 71.0 ms, against 70.6 ms for any of them padded to 16 (LLVM's vector body takes 16 lanes at a
+# time and its remainder loop is vectorized by 4): a block whose lanes leave gets cheaper by steps of 4
 
 # rows of the per-lane signal array
 (L_E_EPS, L_E_THETA, L_E_PSI, L_V1, L_V2, L_U2, L_U1A, L_U2A, L_X1, L_X2, L_S, L_COS, L_SGN, L_EPSM,
@@ -676,10 +675,8 @@ def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarra
     todo = np.isnan(known)
     steps = np.where(todo, int(opt[OPT_N_STEPS]) + 1, 0).astype(np.int64)
     limits = np.full(n, np.inf) if thresholds is None else np.ascontiguousarray(thresholds, dtype=np.float64)
-    # a raced pass is often what the last pass left: a few candidates, still faster as lanes
     pairs = int(todo.sum())
-    lane_rows = max(pairs, MIN_BLOCK_ROWS) if thresholds is not None and pairs >= RACE_MIN_LANE_ROWS else pairs
-    if lanes_apply(opt, lane_rows):
+    if lanes_apply(opt, pairs):
         per_block = max(1, int(MAX_LANES * n // max(pairs, 1)))  # rows per block at most
         blocks = max(1, min(max(threads, 1), pairs // MIN_BLOCK_ROWS), (n + per_block - 1) // per_block)
         blocks = min(blocks, n)

@@ -23,6 +23,7 @@ from heli_core.campaign.estimate import (CONFIRM_ABOVE_SECONDS, estimate_campaig
 from heli_core.campaign.progress import ProgressBar
 from heli_core.campaign.runner import CampaignProgress, _payload, run_task
 from heli_core.cli import main
+from heli_core.cost import CostSpec
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER_SIZE = CampaignConfig()  # 8 x 25 x 500 x 30: hours on any machine this runs on
@@ -166,3 +167,14 @@ def test_a_campaign_prints_its_estimate_then_its_progress(tmp_path, capsys):
     assert "estimate: about " in captured.out and "(an estimate: 2 run(s)" in captured.out
     assert "not a terminal" not in captured.out  # a short campaign starts without a word more
     assert "4/4 [" in captured.err and "runs 2/2" in captured.err
+
+
+def test_the_estimate_measures_what_racing_saves_for_the_algorithms_that_race():
+    config = CampaignConfig(runs=1, iterations=3, population=8, algorithms=("pso", "ga"), profile="rig",
+                            options={"t_final": 1.0}, cost=CostSpec(robust=True, robust_aggregate="worst"))
+    both = estimate_campaign(config, workers=1, probe_seconds=0)
+    assert both.raced_runs == 1 and 0.0 < both.race_factor  # pso races, ga does not
+    assert "1 of them racing at" in both.describe()
+    ga = estimate_campaign(CampaignConfig(runs=1, iterations=3, population=8, algorithms=("ga",), profile="rig",
+                                          options={"t_final": 1.0}), workers=1, probe_seconds=0)
+    assert ga.raced_runs == 0 and ga.race_factor == 1.0 and "racing" not in ga.describe()
