@@ -2,11 +2,13 @@
 
 A spec is what a run needs and nothing else: the algorithm and its hyperparameters (filled in),
 population, iterations, seed, the cost (a frozen CostSpec), the model options (resolved) and
-the profile they started from, and the bound policy. ``OptimizationSpec.build`` makes one from
-a request's parts (profile + option overrides, hyperparameters that may be missing) and checks
-it; ``check(limits)`` raises a FieldError whose ``loc`` points at the request's field; the
-service stores ``to_dict()`` as is and a worker rebuilds it with ``from_dict`` (which also reads
-the flat requests stored before specs, SPEC_VERSION 0). ``spec.problem()`` and
+the profile they started from, the bound policy and whether the solver may race (exact racing:
+the same result, less work; only the race-safe algorithms, RACE_SAFE, race).
+``OptimizationSpec.build`` makes one from a request's parts (profile + option overrides,
+hyperparameters that may be missing) and checks it; ``check(limits)`` raises a FieldError whose
+``loc`` points at the request's field; the service stores ``to_dict()`` as is and a worker
+rebuilds it with ``from_dict`` (which also reads the flat requests stored before specs,
+SPEC_VERSION 0). ``spec.problem()`` and
 ``spec.solver()`` are the objective and the solver it describes; a campaign is a spec template
 (heli_core.campaign.CampaignConfig.spec) times algorithms and runs.
 """
@@ -18,14 +20,15 @@ from typing import Any
 
 from .cost import COST_FIELD_NAMES, CostSpec
 from .errors import FieldError
-from .optimize import Solver, check_solver_settings, create_solver, get_algorithm
+from .optimize import SOLVERS, Solver, check_solver_settings, create_solver, get_algorithm
 from .options import DEFAULT_PROFILE, PROFILES, ModelOptions, ProfileError, options_for_profile
 from .problem import BOUND_POLICIES, HelicopterProblem, bounds_for
 
 SPEC_VERSION = 2  # 0: a job request stored before specs (the cost fields flat); 1: before rig v2
 # (profile "rig" then meant what is now "rig_v1": options.PROFILES)
 SPEC_FIELDS = ("algorithm", "iterations", "population", "seed", "hyperparameters", "cost", "options", "profile",
-               "bound_policy")
+               "bound_policy", "racing")  # racing: no version step, a spec stored without it races (it is exact)
+RACE_SAFE = tuple(name for name, solver in SOLVERS.items() if solver.race_safe)  # the algorithms `racing` acts on
 
 
 class SpecError(FieldError):
@@ -77,12 +80,13 @@ class OptimizationSpec:
     options: ModelOptions = field(default_factory=ModelOptions)
     profile: str = DEFAULT_PROFILE
     bound_policy: str = "paper"
+    racing: bool = True  # exact racing (heli_core.optimize.base): the same run, less simulation
 
     @classmethod
     def build(cls, *, algorithm: str, iterations: int, population: int, seed: int,
               hyperparameters: dict[str, Any] | None = None, cost: CostSpec | dict[str, Any] | None = None,
               options: dict[str, Any] | None = None, profile: str = DEFAULT_PROFILE, bound_policy: str = "paper",
-              limits: SpecLimits | None = None) -> "OptimizationSpec":
+              racing: bool = True, limits: SpecLimits | None = None) -> "OptimizationSpec":
         """The spec of a request: the profile's options with ``options`` on top, the cost from its
         fields, the hyperparameters filled in; checked (``check``)."""
         if not isinstance(cost, CostSpec):
@@ -90,13 +94,13 @@ class OptimizationSpec:
         resolved = options_for_profile(profile, options or {})  # ProfileError, OptionError (loc options.<name>)
         spec = cls(algorithm=algorithm, iterations=iterations, population=population, seed=seed,
                    hyperparameters=dict(hyperparameters or {}), cost=cost, options=resolved, profile=profile,
-                   bound_policy=bound_policy)
+                   bound_policy=bound_policy, racing=racing)
         return spec.check(limits)
 
     def check(self, limits: SpecLimits | None = None) -> "OptimizationSpec":
         """This spec, checked and completed (every hyperparameter, the cost's stored form); raises
         a FieldError whose loc names the field: algorithm, iterations, population, seed,
-        hyperparameters.<name>, cost.<field>, options.<name>, profile, bound_policy."""
+        hyperparameters.<name>, cost.<field>, options.<name>, profile, bound_policy, racing."""
         limits = limits or SpecLimits()
         get_algorithm(self.algorithm)
         _count("iterations", self.iterations, 1)
@@ -110,11 +114,13 @@ class OptimizationSpec:
             raise ProfileError("profile", f"unknown model profile {self.profile!r}; valid: {sorted(PROFILES)}")
         if self.bound_policy not in BOUND_POLICIES:
             raise SpecError("bound_policy", f"must be one of {list(BOUND_POLICIES)}, got {self.bound_policy!r}")
+        if not isinstance(self.racing, bool):
+            raise SpecError("racing", f"must be true or false, got {self.racing!r}")
         cost = self.cost.check()
         hyperparameters = check_solver_settings(self.algorithm, popsize=self.population, maxiter=self.iterations,
                                                 hyperparameters=self.hyperparameters)
         checked = OptimizationSpec(self.algorithm, self.iterations, self.population, self.seed, hyperparameters,
-                                   cost, self.options, self.profile, self.bound_policy)
+                                   cost, self.options, self.profile, self.bound_policy, self.racing)
         if limits.work_steps is not None and checked.work_steps > limits.work_steps.value:
             raise LimitError("iterations", f"iterations x population x integration steps x simulations per candidate "
                                           f"({cost.simulations}) = {checked.work_steps:.3g} exceeds "
@@ -141,24 +147,26 @@ class OptimizationSpec:
         service passes the problem wrapped in its evaluation log)."""
         return create_solver(self.algorithm, self.problem() if objective is None else objective,
                              bounds_for(self.algorithm, self.bound_policy), seed=self.seed, popsize=self.population,
-                             maxiter=self.iterations, hyperparameters=self.hyperparameters)
+                             maxiter=self.iterations, hyperparameters=self.hyperparameters, racing=self.racing)
 
     def to_dict(self) -> dict[str, Any]:
         """What a job stores: every field, the options resolved, the cost nested, and the version."""
         return {"spec_version": SPEC_VERSION, "algorithm": self.algorithm, "iterations": self.iterations,
                 "population": self.population, "seed": self.seed, "hyperparameters": dict(self.hyperparameters),
                 "cost": self.cost.to_dict(), "options": self.options.to_dict(), "profile": self.profile,
-                "bound_policy": self.bound_policy}
+                "bound_policy": self.bound_policy, "racing": self.racing}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "OptimizationSpec":
         """A stored spec (to_dict) or a job request stored before specs (version 0, flat); fields a
-        stored spec predates take their default. Not checked again: it was when stored."""
+        stored spec predates take their default (racing: True, the same result as without). Not
+        checked again: it was when stored."""
         data = upgrade(data)
         return cls(algorithm=data["algorithm"], iterations=data["iterations"], population=data["population"],
                    seed=data["seed"], hyperparameters=dict(data.get("hyperparameters") or {}),
                    cost=CostSpec.from_dict(data.get("cost")), options=ModelOptions.from_dict(data.get("options")),
-                   profile=data.get("profile", DEFAULT_PROFILE), bound_policy=data.get("bound_policy", "paper"))
+                   profile=data.get("profile", DEFAULT_PROFILE), bound_policy=data.get("bound_policy", "paper"),
+                   racing=data.get("racing", True))
 
 
 def upgrade(data: dict[str, Any]) -> dict[str, Any]:
@@ -178,4 +186,4 @@ def upgrade(data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-__all__ = ["Limit", "LimitError", "OptimizationSpec", "SPEC_VERSION", "SpecError", "SpecLimits", "upgrade"]
+__all__ = ["Limit", "LimitError", "OptimizationSpec", "RACE_SAFE", "SPEC_VERSION", "SpecError", "SpecLimits", "upgrade"]

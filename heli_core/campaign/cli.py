@@ -3,7 +3,7 @@
     helitune campaign --runs 25 --iterations 500 --algorithms all [--population 30] [--seed 0]
         [--bound-policy paper] [--robust] [--step-check] [--scenario nominal] [--option name=value ...]
         [--hyperparameter mpso.elimination_period=40 ...] [--out results/NAME] [--workers N]
-        [--scheduler tcp://host:8786] [--quick] [--report-only] [--extend] [--alpha 0.05]
+        [--scheduler tcp://host:8786] [--quick] [--report-only] [--extend] [--alpha 0.05] [--no-racing]
 
 A results folder remembers its campaign (campaign.json): rerunning into it with other
 settings is refused; ``--extend`` adds runs or algorithms to it and drops none;
@@ -29,6 +29,8 @@ from typing import Any, Callable
 
 from ..cli.inputs import CliInputError, parse_option_pairs
 from ..cost import COST_FIELDS, CostField, CostSpec
+from ..optimize import REGISTRY
+from ..spec import RACE_SAFE
 from .config import QUICK, CampaignConfig, parse_algorithms
 from .estimate import CONFIRM_ABOVE_SECONDS, PROBE_SECONDS, estimate_campaign
 from .runner import load_config, read_checkpoint, stray_runs
@@ -55,7 +57,7 @@ def config_from_args(args: argparse.Namespace) -> CampaignConfig:
                                                                           for f in COST_FIELDS}),
                           options=parse_option_pairs(args.option),
                           hyperparameters=parse_hyperparameters(args.hyperparameter), quick=args.quick,
-                          profile=args.profile)
+                          profile=args.profile, racing=args.racing)
 
 
 def add_cost_arguments(parser: argparse.ArgumentParser, cost_fields: tuple[CostField, ...] = COST_FIELDS) -> None:
@@ -70,6 +72,17 @@ def add_cost_arguments(parser: argparse.ArgumentParser, cost_fields: tuple[CostF
         else:
             parser.add_argument(info.flag, type=float, default=info.default, dest=info.name,
                                 metavar=info.name.split("_")[-1].upper(), help=help_text)
+
+
+RACING_HELP = ("do not race: simulate every candidate to the end. Racing (on by default) is exact: a candidate "
+               "whose cost already exceeds what the algorithm's decision needs stops early with a lower bound, "
+               "so best costs, parameters and random draws are bit for bit those without it; only the race-safe "
+               f"algorithms race ({', '.join(RACE_SAFE)}; not {', '.join(n for n in REGISTRY if n not in RACE_SAFE)})")
+
+
+def add_racing_argument(parser: argparse.ArgumentParser) -> None:
+    """--no-racing (dest ``racing``, True unless given), for every command that runs optimizations."""
+    parser.add_argument("--no-racing", dest="racing", action="store_false", help=RACING_HELP)
 
 
 def default_out(config: CampaignConfig) -> Path:
@@ -179,6 +192,7 @@ def add_campaign_command(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--bound-policy", default="paper", help="paper (Table 4 for MPSO/ACO/ICA, [0, 200] for the "
                                                             "others), table4 or wide (the same for all)")
     add_cost_arguments(p)
+    add_racing_argument(p)
     p.add_argument("--profile", default="paper", help="model profile: paper (as printed) or rig (Quanser rig); "
                                                       "--option values override it")
     p.add_argument("--option", action="append", metavar="NAME=VALUE", help="model option, e.g. t_final=2")

@@ -3,6 +3,10 @@
 The seed of run r of algorithm a comes from ``numpy.random.SeedSequence(seed,
 spawn_key=(crc32(a), r))``: it depends only on the campaign seed, the algorithm's name and
 the run index, so adding runs or algorithms later never changes the runs already done.
+
+``racing`` (default True) lets the race-safe algorithms race (heli_core.optimize.base, exact
+racing): the runs' results are the same either way, so it is no resume field and a stored
+configuration without it reads as True (no format step).
 """
 
 from __future__ import annotations
@@ -70,9 +74,12 @@ class CampaignConfig:
     hyperparameters: dict[str, dict[str, Any]] = field(default_factory=dict)
     quick: bool = False
     profile: str = DEFAULT_PROFILE  # model profile under `options` (which hold every option, resolved)
+    racing: bool = True  # exact racing: the same runs, less simulation (only the race-safe algorithms race)
 
     def __post_init__(self) -> None:
         _positive_int("runs", self.runs)
+        if not isinstance(self.racing, bool):
+            raise CampaignConfigError("racing", f"must be true or false, got {self.racing!r}")
         _positive_int("iterations", self.iterations)
         _positive_int("population", self.population, 2)
         _positive_int("seed", self.seed, 0)
@@ -118,7 +125,7 @@ class CampaignConfig:
         return OptimizationSpec(algorithm=algorithm, iterations=self.iterations, population=self.population,
                                 seed=seed, hyperparameters=self.hyperparameters.get(algorithm, {}), cost=self.cost,
                                 options=self.model_options, profile=self.profile,
-                                bound_policy=self.bound_policy).check(limits)
+                                bound_policy=self.bound_policy, racing=self.racing).check(limits)
 
     def problem(self, step_check: bool | None = None, **changes: Any) -> HelicopterProblem:
         """The objective of every run (model options overridden by `changes`, e.g. dt; the
@@ -181,12 +188,13 @@ class CampaignConfig:
 
     def extended(self, previous: "CampaignConfig") -> "CampaignConfig":
         """`previous` grown by these settings: the larger run count and every algorithm of both
-        (the folder's first, in its order); never fewer runs or algorithms than `previous`.
-        Raises, like check_resumable, when a setting that changes the runs differs."""
+        (the folder's first, in its order); never fewer runs or algorithms than `previous`; racing
+        as these settings say (it changes the work, not the runs). Raises, like check_resumable,
+        when a setting that changes the runs differs."""
         self.check_resumable(previous)
         algorithms = tuple(dict.fromkeys((*previous.algorithms, *self.algorithms)))
         return replace(previous, runs=max(self.runs, previous.runs), algorithms=algorithms,
-                       hyperparameters={**self.hyperparameters, **previous.hyperparameters})
+                       hyperparameters={**self.hyperparameters, **previous.hyperparameters}, racing=self.racing)
 
     def check_resumable(self, previous: "CampaignConfig") -> None:
         """Raise if a folder holding `previous` cannot be resumed with these settings."""

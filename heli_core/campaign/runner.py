@@ -21,7 +21,7 @@ import socket
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -97,7 +97,7 @@ def run_task(payload: dict[str, Any], report: Callable[[dict], None], control: C
     algorithm = payload["algorithm"]
     solver = create_solver(algorithm, problem, problem.bounds_for(algorithm), seed=payload["seed"],
                            popsize=payload["population"], maxiter=payload["iterations"],
-                           hyperparameters=payload["hyperparameters"])
+                           hyperparameters=payload["hyperparameters"], racing=payload.get("racing", True))
     _warm_up(problem, solver.bounds if hasattr(solver, "bounds") else problem.bounds_for(algorithm))
     if payload.get("checkpoint"):
         solver.load_state_dict(pickle.loads(payload["checkpoint"]))
@@ -120,6 +120,7 @@ def run_task(payload: dict[str, Any], report: Callable[[dict], None], control: C
         "best_x": [float(v) for v in result.x],
         "nfev": int(result.nfev),
         "nit": int(result.nit),
+        "nraced": int(solver.nraced),  # evaluations that came back as lower bounds (exact racing)
         "elapsed": float(solver.elapsed),
         "task_seconds": time.perf_counter() - started,
         "resumed_from": int(payload.get("checkpoint_iteration") or 0),
@@ -132,6 +133,8 @@ def run_task(payload: dict[str, Any], report: Callable[[dict], None], control: C
             "mean_cost": [float(r.mean_cost) for r in result.history],
             "nfev": [int(r.nfev) for r in result.history],
             "elapsed": [float(r.elapsed) for r in result.history],
+            "raced": [int(r.raced) for r in result.history],
+            "mean_is_bound": [bool(r.mean_is_bound) for r in result.history],  # mean_cost a lower bound
         },
     }
 
@@ -188,7 +191,9 @@ def folder_config(config: CampaignConfig, out: Path, *, extend: bool = False) ->
             differ[0], f"{out} holds a campaign of {_plan_text(previous)}, not {_plan_text(config)}; "
                        "rerun with the folder's settings to resume it (--report-only rebuilds its report), "
                        "add --extend to add runs or algorithms to it (none is dropped), or choose another --out")
-    return previous  # the same campaign (`quick` aside): keep the file as written
+    # the same campaign (`quick` aside): keep the file as written, racing as asked now (it changes the
+    # work, not the runs)
+    return replace(previous, racing=config.racing)
 
 
 def prepare_folder(config: CampaignConfig, out: Path, *, extend: bool = False) -> CampaignConfig:
@@ -212,7 +217,8 @@ def stray_runs(out: Path, config: CampaignConfig) -> list[str]:
 def _payload(config: CampaignConfig, out: Path, alg: str, run: int, checkpoint_seconds: float) -> dict[str, Any]:
     payload = {"algorithm": alg, "run": run, "seed": config.run_seed(alg, run), "population": config.population,
                "iterations": config.iterations, "problem": config.problem().to_dict(),
-               "hyperparameters": config.hyperparameters.get(alg, {}), "checkpoint_seconds": checkpoint_seconds}
+               "hyperparameters": config.hyperparameters.get(alg, {}), "checkpoint_seconds": checkpoint_seconds,
+               "racing": config.racing}
     data = read_checkpoint(out, alg, run)
     if data is not None:
         payload["checkpoint"], payload["checkpoint_iteration"] = data["state"], data["iteration"]

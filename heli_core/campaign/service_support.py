@@ -20,14 +20,17 @@ from ..decision import ParameterError, dict_from_vector
 from .config import CampaignConfig
 from .runner import RUN_FORMAT, run_name, write_json_atomic
 
-HISTORY_FIELDS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed")
+# raced: the iteration's evaluations that came back as lower bounds; mean_is_bound: its mean_cost counts one
+HISTORY_FIELDS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "raced", "mean_is_bound")
+HISTORY_DEFAULTS = {"raced": 0, "mean_is_bound": False}  # a history stored before racing
 BAND_QUANTILES = (0.25, 0.75)  # Fig. 8's band in the dashboard: the interquartile range over runs
 
 
 def run_record(config: CampaignConfig, algorithm: str, run: int, result: dict[str, Any],
                history: list[dict[str, Any]]) -> dict[str, Any]:
     """One finished run as a run file holds it. ``result`` has best_cost, best_x, nfev, nit,
-    elapsed and message; ``history`` one dict per iteration (HISTORY_FIELDS)."""
+    elapsed and message (and nraced, when known); ``history`` one dict per iteration
+    (HISTORY_FIELDS; raced and mean_is_bound default to 0 and False)."""
     return {
         "format": RUN_FORMAT, "algorithm": algorithm, "run": run, "seed": config.run_seed(algorithm, run),
         "population": config.population, "iterations": config.iterations,
@@ -36,7 +39,8 @@ def run_record(config: CampaignConfig, algorithm: str, run: int, result: dict[st
         "best_cost": float(result["best_cost"]), "best_x": [float(v) for v in result["best_x"]],
         "nfev": int(result["nfev"]), "nit": int(result["nit"]), "elapsed": float(result["elapsed"]),
         "message": result.get("message"),
-        "history": {name: [item[name] for item in history] for name in HISTORY_FIELDS},
+        **({"nraced": int(result["nraced"])} if result.get("nraced") is not None else {}),
+        "history": {name: [item.get(name, HISTORY_DEFAULTS.get(name)) for item in history] for name in HISTORY_FIELDS},
     }
 
 
@@ -102,7 +106,8 @@ def cli_arguments(config: CampaignConfig) -> list[str]:
     base = options_for_profile(config.profile, {}).to_dict()
     args = ["--algorithms", ",".join(config.algorithms), "--runs", str(config.runs),
             "--iterations", str(config.iterations), "--population", str(config.population),
-            "--seed", str(config.seed), "--bound-policy", config.bound_policy, "--profile", config.profile]
+            "--seed", str(config.seed), "--bound-policy", config.bound_policy, "--profile", config.profile,
+            *(() if config.racing else ("--no-racing",))]
     for info in COST_FIELDS:  # the CLI's flag of each cost field (heli_core.campaign.cli.add_cost_arguments)
         value = getattr(config.cost, info.name)
         if info.kind == "bool":
