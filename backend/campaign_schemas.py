@@ -15,8 +15,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from heli_core.options import DEFAULT_PROFILE
 
 from .core.config import MAX_SQLITE_INT
-from .schemas import (_STRICT, Cost, HARD_MAX_ITERATIONS, HARD_MAX_POPULATION, PROFILE_DESCRIPTION, BoundPolicy, Name,
-                      ProfileName, Status, integral_floats)
+from .schemas import (_STRICT, Cost, HARD_MAX_ITERATIONS, HARD_MAX_POPULATION, PROFILE_DESCRIPTION, RACING_DESCRIPTION,
+                      BoundPolicy, Name, ProfileName, Status, integral_floats)
 
 HARD_MAX_RUNS = 1000  # runs per algorithm; HELITUNE_MAX_CAMPAIGN_EVALUATIONS bounds the product
 CampaignStatus = Literal["running", "completed", "failed", "cancelled"]
@@ -55,6 +55,7 @@ class CampaignCreate(BaseModel):
     bound_policy: BoundPolicy = Field("paper", description="search bounds (as for jobs)")
     label: Annotated[str, Field(max_length=200)] | None = None
     cost: Cost = Field(default_factory=Cost, description="what every run's candidates cost (as for jobs)")
+    racing: bool = Field(True, description="every run's racing (as for jobs): " + RACING_DESCRIPTION)
 
     @model_validator(mode="before")
     @classmethod

@@ -59,7 +59,7 @@ def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[Campai
             seed=body.seed if body.seed is not None else secrets.randbits(32),
             algorithms=tuple(dict.fromkeys(name.strip().lower() for name in body.algorithms)),
             bound_policy=body.bound_policy, cost=body.cost.to_spec(), options=body.options,
-            hyperparameters=body.hyperparameters, profile=body.profile)
+            hyperparameters=body.hyperparameters, profile=body.profile, racing=body.racing)
         limits = spec_limits(settings)
         requests = {algorithm: config.spec(algorithm, limits=limits).to_dict() for algorithm in config.algorithms}
     except FieldError as exc:
@@ -169,7 +169,7 @@ class CampaignManager:
             params = json.loads(row["best_params"])  # as found: a solver may leave the limits vector_from_dict checks
             result = {"best_cost": row["best_cost"], "best_x": [params[name] for name in PARAM_NAMES],
                       "nfev": row["nfev"], "nit": row["iteration"], "elapsed": row["elapsed"],
-                      "message": row["message"]}
+                      "message": row["message"], "nraced": row["nraced"]}
             out[(row["run_algorithm"], row["run_index"])] = run_record(
                 config, row["run_algorithm"], row["run_index"], result, self.db.history(row["id"]))
         return out

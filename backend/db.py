@@ -13,15 +13,16 @@ import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 STATUSES = ("queued", "running", "completed", "failed", "cancelled", "interrupted")
 ACTIVE_STATUSES = ("queued", "running")
 TERMINAL_STATUSES = ("completed", "failed", "cancelled", "interrupted")
-SCHEMA_VERSION = 4  # 2: jobs.attempts, jobs.client; 3: requests stored as OptimizationSpec (cost nested);
-# 4: specs and campaigns stored before rig v2 name their profile "rig_v1" (heli_core.spec.upgrade)
+SCHEMA_VERSION = 5  # 2: jobs.attempts, jobs.client; 3: requests stored as OptimizationSpec (cost nested);
+# 4: specs and campaigns stored before rig v2 name their profile "rig_v1" (heli_core.spec.upgrade);
+# 5: exact racing: evaluations.raced, iterations.raced and mean_is_bound, jobs.nraced (0 on older rows)
 
 _STATUS_LIST = ", ".join(f"'{s}'" for s in STATUSES)
 SCHEMA = f"""
@@ -45,7 +46,8 @@ CREATE TABLE IF NOT EXISTS jobs (
     cancel_requested INTEGER NOT NULL DEFAULT 0 CHECK (cancel_requested IN (0, 1)),
     resumed_from INTEGER,
     attempts TEXT NOT NULL DEFAULT '[]' CHECK (json_valid(attempts)),
-    client TEXT
+    client TEXT,
+    nraced INTEGER NOT NULL DEFAULT 0 CHECK (nraced >= 0)
 );
 CREATE INDEX IF NOT EXISTS jobs_by_status ON jobs (status, id);
 CREATE TABLE IF NOT EXISTS iterations (
@@ -56,6 +58,8 @@ CREATE TABLE IF NOT EXISTS iterations (
     nfev INTEGER NOT NULL CHECK (nfev >= 0),
     elapsed REAL NOT NULL,
     t REAL NOT NULL,
+    raced INTEGER NOT NULL DEFAULT 0 CHECK (raced >= 0),
+    mean_is_bound INTEGER NOT NULL DEFAULT 0 CHECK (mean_is_bound IN (0, 1)),
     PRIMARY KEY (job_id, iteration)
 ) WITHOUT ROWID;
 CREATE TABLE IF NOT EXISTS checkpoints (
@@ -68,7 +72,7 @@ CREATE TABLE IF NOT EXISTS checkpoints (
 
 JOB_COLUMNS = frozenset({
     "label", "status", "iteration", "best_cost", "best_params", "nfev", "elapsed", "started_at",
-    "finished_at", "error", "message", "worker_pid", "cancel_requested", "resumed_from", "attempts",
+    "finished_at", "error", "message", "worker_pid", "cancel_requested", "resumed_from", "attempts", "nraced",
 })
 
 
@@ -91,14 +95,34 @@ def _specs_from_requests(conn: sqlite3.Connection) -> None:
                          (json.dumps(upgrade_config(json.loads(config))), json.dumps(specs), campaign_id))
 
 
+RACING_COLUMNS = {  # schema 5; a table an older file lacks is created whole afterwards (IF NOT EXISTS)
+    "jobs": ["nraced INTEGER NOT NULL DEFAULT 0 CHECK (nraced >= 0)"],
+    "iterations": ["raced INTEGER NOT NULL DEFAULT 0 CHECK (raced >= 0)",
+                   "mean_is_bound INTEGER NOT NULL DEFAULT 0 CHECK (mean_is_bound IN (0, 1))"],
+    "evaluations": ["raced INTEGER NOT NULL DEFAULT 0 CHECK (raced IN (0, 1))"],
+}
+
+
+def _racing_columns(conn: sqlite3.Connection) -> None:
+    """The racing columns on the tables the file has: a row stored before racing was not raced
+    (no optimizer raced then), so every one reads 0."""
+    for table, columns in RACING_COLUMNS.items():
+        if conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (table,)).fetchone():
+            for column in columns:
+                conn.execute(f"ALTER TABLE {table} ADD COLUMN {column}")
+
+
 # from version n to n + 1: SQL statements, or a function of the connection (inside the transaction)
 MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
     1: ["ALTER TABLE jobs ADD COLUMN attempts TEXT NOT NULL DEFAULT '[]' CHECK (json_valid(attempts))",
         "ALTER TABLE jobs ADD COLUMN client TEXT"],
     2: [_specs_from_requests],
     3: [_specs_from_requests],
+    4: [_racing_columns],
 }
-HISTORY_COLUMNS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t")
+# raced: the iteration's evaluations that stopped early; mean_is_bound: mean_cost counts one (a lower bound)
+HISTORY_COLUMNS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t", "raced", "mean_is_bound")
+HISTORY_DEFAULTS = {"raced": 0, "mean_is_bound": False}  # what a report from before racing means
 
 # -- campaigns (issue 14): a self-contained block, created on every start (IF NOT EXISTS), so an
 # older file gains the tables without a version step. A campaign's runs are ordinary jobs; the
@@ -130,7 +154,8 @@ CREATE TABLE IF NOT EXISTS campaign_runs (
 """
 CAMPAIGN_COLUMNS = frozenset({"label", "status", "finished_at", "cancel_requested", "message"})
 # ---- every evaluated candidate of a job (issue 15's analysis views): a table of its own,
-# created if missing (no schema version step: older files simply gain it). Parameters are 25
+# created if missing (no schema version step: older files simply gain it; its raced column came
+# with schema 5: 1 says the cost is a lower bound, the candidate raced). Parameters are 25
 # float32 in a BLOB (100 bytes a candidate); at most MAX_EVALUATIONS_PER_JOB rows per job, the
 # first ones evaluated (the API reports how many were evaluated beside how many are kept).
 EVALUATIONS_SCHEMA = """
@@ -140,10 +165,21 @@ CREATE TABLE IF NOT EXISTS evaluations (
     iteration INTEGER NOT NULL CHECK (iteration >= 1),
     cost REAL NOT NULL,
     params BLOB NOT NULL,
+    raced INTEGER NOT NULL DEFAULT 0 CHECK (raced IN (0, 1)),
     PRIMARY KEY (job_id, seq)
 ) WITHOUT ROWID
 """
 MAX_EVALUATIONS_PER_JOB = 50_000  # 5 MB a job; the paper's 30 x 500 is 15 000
+
+
+class Evaluations(NamedTuple):
+    """A job's kept candidates, in the order evaluated. ``raced[k]``: cost[k] is a lower bound (the
+    candidate stopped early, exact racing), not its cost."""
+
+    iteration: np.ndarray  # (n,) int
+    cost: np.ndarray  # (n,)
+    params: np.ndarray  # (n, 25) float32
+    raced: np.ndarray  # (n,) bool
 
 
 class Database:
@@ -272,40 +308,50 @@ class Database:
     # -- history ---------------------------------------------------------------------
 
     def add_iterations(self, job_id: int, items: Iterable[Mapping[str, Any]]) -> None:
-        """Insert (or replace: a resumed run re-reports the same iterations) history rows."""
+        """Insert (or replace: a resumed run re-reports the same iterations) history rows; an item
+        without raced or mean_is_bound (a report from before racing) was not raced."""
         with self.transaction() as conn:
             conn.executemany(
-                "INSERT OR REPLACE INTO iterations (job_id, iteration, best_cost, mean_cost, nfev, elapsed, t) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?)",
-                [(job_id, *(item[c] for c in HISTORY_COLUMNS)) for item in items],
+                f"INSERT OR REPLACE INTO iterations (job_id, {', '.join(HISTORY_COLUMNS)}) "
+                f"VALUES (?, {', '.join('?' * len(HISTORY_COLUMNS))})",
+                [(job_id, *(item[c] if c in item else HISTORY_DEFAULTS[c] for c in HISTORY_COLUMNS)) for item in items],
             )
 
     def history(self, job_id: int) -> list[dict[str, Any]]:
+        """The iterations in order, as add_iterations took them (mean_is_bound a bool)."""
         rows = self._query(f"SELECT {', '.join(HISTORY_COLUMNS)} FROM iterations WHERE job_id = ? ORDER BY iteration",
                            (job_id,))
-        return [dict(row) for row in rows]
+        return [dict(row) | {"mean_is_bound": bool(row["mean_is_bound"])} for row in rows]
 
     def add_evaluations(self, job_id: int, iteration: int, params: np.ndarray, costs: np.ndarray,
-                        cap: int = MAX_EVALUATIONS_PER_JOB) -> int:
-        """Keep one iteration's candidates ((n, 25) parameters, (n,) costs) while the job has fewer
-        than `cap`; a resumed run's re-reported iteration replaces its rows. Returns how many were kept."""
+                        raced: np.ndarray | None = None, cap: int = MAX_EVALUATIONS_PER_JOB) -> int:
+        """Keep one iteration's candidates ((n, 25) parameters, (n,) costs, (n,) raced flags: the
+        cost a lower bound; None: none raced) while the job has fewer than `cap`; a resumed run's
+        re-reported iteration replaces its rows. Returns how many were kept."""
+        flags = np.zeros(len(costs), dtype=bool) if raced is None else np.asarray(raced, dtype=bool)
+        if flags.shape != (len(costs),):
+            raise ValueError(f"raced: one flag per cost ({len(costs)}), got shape {flags.shape}")
         with self.transaction() as conn:
             conn.execute("DELETE FROM evaluations WHERE job_id = ? AND iteration >= ?", (job_id, iteration))
             stored = conn.execute("SELECT COUNT(*) FROM evaluations WHERE job_id = ?", (job_id,)).fetchone()[0]
             room = max(0, cap - stored)
-            rows = [(job_id, stored + k, iteration, float(c), np.asarray(x, dtype="<f4").tobytes())
-                    for k, (x, c) in enumerate(zip(params[:room], costs[:room]))]
-            conn.executemany("INSERT INTO evaluations (job_id, seq, iteration, cost, params) VALUES (?, ?, ?, ?, ?)", rows)
+            rows = [(job_id, stored + k, iteration, float(c), np.asarray(x, dtype="<f4").tobytes(), int(r))
+                    for k, (x, c, r) in enumerate(zip(params[:room], costs[:room], flags[:room]))]
+            conn.executemany("INSERT INTO evaluations (job_id, seq, iteration, cost, params, raced) "
+                             "VALUES (?, ?, ?, ?, ?, ?)", rows)
         return len(rows)
 
-    def evaluations(self, job_id: int, limit: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(iterations (n,), costs (n,), parameters (n, 25) float32) in the order evaluated."""
-        rows = self._query("SELECT iteration, cost, params FROM evaluations WHERE job_id = ? ORDER BY seq LIMIT ?",
-                           (job_id, -1 if limit is None else limit))
+    def evaluations(self, job_id: int, limit: int | None = None) -> Evaluations:
+        """(iterations (n,), costs (n,), parameters (n, 25) float32, raced (n,) bool) in the order
+        evaluated; a raced cost is a lower bound."""
+        rows = self._query("SELECT iteration, cost, params, raced FROM evaluations WHERE job_id = ? ORDER BY seq "
+                           "LIMIT ?", (job_id, -1 if limit is None else limit))
         if not rows:
-            return np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, 0), dtype="<f4")
+            return Evaluations(np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, 0), dtype="<f4"),
+                               np.zeros(0, dtype=bool))
         params = np.frombuffer(b"".join(r["params"] for r in rows), dtype="<f4").reshape(len(rows), -1)
-        return np.array([r["iteration"] for r in rows]), np.array([r["cost"] for r in rows]), params
+        return Evaluations(np.array([r["iteration"] for r in rows]), np.array([r["cost"] for r in rows]), params,
+                           np.array([bool(r["raced"]) for r in rows], dtype=bool))
 
     def truncate_history(self, job_id: int, after_iteration: int) -> None:
         with self.transaction() as conn:

@@ -27,7 +27,7 @@ import numpy as np
 from heli_core.decision import dict_from_vector
 
 from .core.config import Settings
-from .db import HISTORY_COLUMNS, TERMINAL_STATUSES, Database
+from .db import HISTORY_COLUMNS, HISTORY_DEFAULTS, TERMINAL_STATUSES, Database, Evaluations
 from .executors import Event, JobExecutor, JobSpec, LocalJobExecutor
 from .schemas import JobPublic
 
@@ -142,8 +142,8 @@ class JobManager:
             raise JobNotFound(job_id)
         return self.db.history(job_id)
 
-    def evaluations(self, job_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(iterations, costs, parameters) of the candidates kept for the job (db.add_evaluations)."""
+    def evaluations(self, job_id: int) -> Evaluations:
+        """(iterations, costs, parameters, raced) of the candidates kept for the job (db.add_evaluations)."""
         if self.db.get_job(job_id) is None:
             raise JobNotFound(job_id)
         return self.db.evaluations(job_id)
@@ -285,15 +285,19 @@ class JobManager:
         change["status"] = True
 
     def _on_iteration(self, job_id: int, row: Any, payload: dict, change: dict) -> None:
-        item = {name: payload[name] for name in HISTORY_COLUMNS}
+        # a worker from before racing reports neither raced nor mean_is_bound: nothing raced
+        item = {name: payload.get(name, HISTORY_DEFAULTS.get(name)) for name in HISTORY_COLUMNS}
+        item |= {"raced": int(item["raced"]), "mean_is_bound": bool(item["mean_is_bound"])}
         self.db.add_iterations(job_id, [item])
         evaluated = payload.get("evaluations")
         if evaluated and evaluated["costs"]:
             self.db.add_evaluations(job_id, item["iteration"], np.asarray(evaluated["params"], dtype=np.float32),
-                                    np.asarray(evaluated["costs"]), cap=self.settings.max_evaluations_per_job)
+                                    np.asarray(evaluated["costs"]), evaluated.get("raced"),
+                                    cap=self.settings.max_evaluations_per_job)
+        raced = {"nraced": int(payload["nraced"])} if "nraced" in payload else {}
         self.db.update_job(job_id, iteration=item["iteration"], best_cost=item["best_cost"],
                            best_params=dict_from_vector(payload["best_x"]), nfev=item["nfev"],
-                           elapsed=item["elapsed"], **_with_threads(row, payload.get("threads")))
+                           elapsed=item["elapsed"], **raced, **_with_threads(row, payload.get("threads")))
         change["items"].append(item)
 
     def _on_checkpoint(self, job_id: int, row: Any, payload: dict, change: dict) -> None:
@@ -304,6 +308,8 @@ class JobManager:
         if "best_cost" in payload:
             values.update(best_cost=payload["best_cost"], best_params=dict_from_vector(payload["best_x"]),
                           nfev=payload["nfev"], elapsed=payload["elapsed"], iteration=payload["nit"])
+            if "nraced" in payload:  # a worker from before racing leaves the count as it was
+                values["nraced"] = int(payload["nraced"])
         self._finish(row, change, **values)
 
     def _on_failed(self, job_id: int, row: Any, payload: dict, change: dict) -> None:
@@ -373,11 +379,11 @@ def _with_threads(row: Any, threads: int | None) -> dict[str, Any]:
 def _restore_point(checkpoint: tuple[int, bytes] | None) -> tuple[int, dict[str, Any]]:
     """The iteration a job resumes from and its progress fields at that point."""
     if checkpoint is None:
-        return 0, {"iteration": 0, "best_cost": None, "best_params": None, "nfev": 0, "elapsed": None}
+        return 0, {"iteration": 0, "best_cost": None, "best_params": None, "nfev": 0, "elapsed": None, "nraced": 0}
     state = pickle.loads(checkpoint[1])
     found = math.isfinite(state["best_cost"])
     return int(state["iteration"]), {
         "iteration": int(state["iteration"]), "best_cost": state["best_cost"] if found else None,
         "best_params": dict_from_vector(state["best_x"]) if found else None,
-        "nfev": int(state["nfev"]), "elapsed": float(state["elapsed"]),
+        "nfev": int(state["nfev"]), "elapsed": float(state["elapsed"]), "nraced": int(state.get("nraced", 0)),
     }

@@ -16,7 +16,7 @@ from typing import Annotated, Any, ClassVar, Literal
 from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 from heli_core.cost import CostSpec
-from heli_core.spec import upgrade
+from heli_core.spec import RACE_SAFE, upgrade
 from heli_core.options import DEFAULT_PROFILE, PROFILES, profile_scenarios
 
 from .core.config import MAX_SQLITE_INT
@@ -27,6 +27,14 @@ Name = Annotated[str, Field(min_length=1, max_length=64)]
 ProfileName = Literal[tuple(PROFILES)]  # type: ignore[valid-type]  # heli_core.options.PROFILES
 PROFILE_DESCRIPTION = ("model profile from GET /api/profiles: its option values, then `options` on top "
                        "(individual options win)")
+
+RACING_DESCRIPTION = ("exact racing (default true): a candidate whose cost is already known to exceed what the "
+                      "algorithm's decision needs stops simulating and keeps a lower bound of its cost, so the best "
+                      "costs, best parameters and random draws are bit for bit those of the run without racing; only "
+                      "the work, the raced evaluations' stored costs (`raced`) and the population means "
+                      "(`mean_is_bound`) differ. Only the race-safe algorithms "
+                      f"race ({', '.join(RACE_SAFE)}: `race_safe` in GET /api/algorithms); false: every candidate "
+                      "is simulated to the end")
 
 _STRICT = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
 
@@ -113,6 +121,7 @@ class JobCreate(BaseModel):
     profile: ProfileName = Field(DEFAULT_PROFILE, description=PROFILE_DESCRIPTION)
     cost: Cost = Field(default_factory=Cost, description="what a candidate's cost is (GET /api/cost-fields); "
                                                          "missing fields take their default")
+    racing: bool = Field(True, description=RACING_DESCRIPTION)
 
     @model_validator(mode="before")
     @classmethod
@@ -139,14 +148,19 @@ class IterationItem(BaseModel):
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"iteration": 12, "best_cost": 0.2713, "mean_cost": 0.3391, "nfev": 104, "elapsed": 0.41,
-         "t": 1767268800.25}]})
+         "t": 1767268800.25, "raced": 3, "mean_is_bound": True}]})
 
     iteration: int
     best_cost: float = Field(description="best RMSE found so far")
-    mean_cost: float = Field(description="mean cost of the population after the iteration")
+    mean_cost: float = Field(description="mean cost of the population after the iteration; a lower bound of it "
+                                         "when mean_is_bound")
     nfev: int = Field(description="objective evaluations so far")
     elapsed: float = Field(description="[s] solver time so far")
     t: float = Field(description="[s since the epoch] when the worker finished the iteration")
+    raced: int = Field(0, description="evaluations of this iteration that stopped early (racing): their costs "
+                                      "are lower bounds")
+    mean_is_bound: bool = Field(False, description="mean_cost counts a raced cost: it is a lower bound of the "
+                                                   "population's mean, not the mean")
 
 
 class Attempt(BaseModel):
@@ -174,7 +188,7 @@ class JobPublic(BaseModel):
         "best_cost": 0.31, "best_params": {"K_eps": 83.2}, "nfev": 60, "created_at": "2026-01-01T12:00:00Z",
         "started_at": "2026-01-01T12:00:01Z", "finished_at": None, "elapsed": 0.12, "error": None,
         "message": None, "worker_pid": 4242, "cancel_requested": False, "resumed_from": None,
-        "cost": "RMSE, scenario nominal",
+        "cost": "RMSE, scenario nominal", "racing": True, "nraced": 14,
         "attempts": [{"worker_pid": 4242, "started_at": "2026-01-01T12:00:01Z", "from_iteration": 0,
                       "ended_at": None, "outcome": None, "error": None, "threads": [2]}]}]})
 
@@ -201,6 +215,10 @@ class JobPublic(BaseModel):
                                   "step check)")
     attempts: list[Attempt] = Field(default_factory=list, description="its runs on workers, oldest first; "
                                     "at most HELITUNE_MAX_ATTEMPTS of them may end lost")
+    racing: bool = Field(False, description="whether its solver races: request.racing and a race-safe algorithm "
+                                            f"({', '.join(RACE_SAFE)})")
+    nraced: int = Field(0, description="its evaluations so far that came back as lower bounds (raced); 0 for a "
+                                       "job stored before racing (nothing raced then)")
 
     @classmethod
     def from_row(cls, row: sqlite3.Row) -> "JobPublic":
@@ -219,6 +237,7 @@ class JobPublic(BaseModel):
             finished_at=when(row["finished_at"]), elapsed=row["elapsed"], error=row["error"],
             message=row["message"], worker_pid=row["worker_pid"],
             cancel_requested=bool(row["cancel_requested"]), resumed_from=row["resumed_from"],
+            racing=request.racing and request.algorithm in RACE_SAFE, nraced=row["nraced"],
             attempts=[Attempt(**a | {"started_at": when(a["started_at"]), "ended_at": when(a["ended_at"])})
                       for a in json.loads(row["attempts"])],
         )

@@ -88,7 +88,7 @@ def job_spec(body: JobCreate, settings: Settings) -> OptimizationSpec:
             algorithm=body.algorithm, iterations=body.iterations, population=body.population,
             seed=body.seed if body.seed is not None else secrets.randbits(32), hyperparameters=body.hyperparameters,
             cost=body.cost.to_spec(), options=body.options, profile=body.profile, bound_policy=body.bound_policy,
-            limits=spec_limits(settings))
+            racing=body.racing, limits=spec_limits(settings))
     except FieldError as exc:
         raise domain_error(exc) from None
 

@@ -3,11 +3,13 @@
 Events (kind, job_id, payload) an executor reports, in order for one job:
 
 - ``started``    {"pid": worker pid}: a worker took the job
-- ``iteration``  {"iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t", "best_x"}
+- ``iteration``  {"iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t", "best_x", "raced" (this
+                  iteration's evaluations that came back as lower bounds), "mean_is_bound" (mean_cost
+                  counts one), "nraced" (the run's so far), "evaluations" {"params", "costs", "raced"}}
 - ``checkpoint`` {"iteration", "state": pickled Solver.state_dict()}
 - then exactly one of
   ``done``       {"status": "completed" | "cancelled", "best_cost", "best_x", "nfev", "nit",
-                  "elapsed", "message"} (the result keys are absent if no iteration ran),
+                  "elapsed", "message", "nraced"} (the result keys are absent if no iteration ran),
   ``failed``     {"error": reason} (the job itself failed: retrying would fail again),
   ``lost``       {"error": reason} (its worker died: SIGKILL, OOM, a lost Dask worker; the service
                   requeues it from its last checkpoint up to HELITUNE_MAX_ATTEMPTS times),

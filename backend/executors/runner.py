@@ -29,12 +29,15 @@ Control = Callable[[], str | None]
 
 class EvaluationLog:
     """The objective, keeping what it evaluated since the last take(): every candidate of an
-    iteration goes to the service with the iteration (GET /api/jobs/{id}/evaluations)."""
+    iteration goes to the service with the iteration (GET /api/jobs/{id}/evaluations). It races
+    as the objective does (``race``), so a racing solver races through it; a raced candidate's
+    cost is kept with its flag (a lower bound, not its cost)."""
 
     def __init__(self, objective: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         self.objective = objective
         self.params: list[np.ndarray] = []
         self.costs: list[np.ndarray] = []
+        self.raced: dict[int, np.ndarray] = {}  # batch index in params -> its raced flags (race batches only)
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
         costs = self.objective(X)
@@ -42,10 +45,25 @@ class EvaluationLog:
         self.costs.append(np.asarray(costs, dtype=float))
         return costs
 
+    def race(self, X: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The objective's race(X, thresholds) -> (costs, raced), logged with the flags; an
+        objective that cannot race answers exactly (nothing raced)."""
+        race = getattr(self.objective, "race", None)
+        if race is None:
+            return self(X), np.zeros(len(X), dtype=bool)
+        costs, raced = race(X, thresholds)
+        self.params.append(np.array(X, dtype=np.float32))
+        self.costs.append(np.asarray(costs, dtype=float))
+        self.raced[len(self.params) - 1] = np.asarray(raced, dtype=bool)
+        return costs, raced
+
     def take(self) -> dict[str, list]:
+        """{"params", "costs", "raced"} of everything evaluated since the last take, in order."""
+        flags = [self.raced.get(k, np.zeros(len(p), dtype=bool)) for k, p in enumerate(self.params)]
         out = {"params": np.concatenate(self.params).tolist() if self.params else [],
-               "costs": np.concatenate(self.costs).tolist() if self.costs else []}
-        self.params, self.costs = [], []
+               "costs": np.concatenate(self.costs).tolist() if self.costs else [],
+               "raced": np.concatenate(flags).tolist() if flags else []}
+        self.params, self.costs, self.raced = [], [], {}
         return out
 
 
@@ -72,7 +90,7 @@ def _result(solver: Solver, status: str) -> dict[str, Any]:
         return {"status": status, "message": solver.stop_message or "stopped before the first iteration"}
     result = solver.result()
     return {"status": status, "best_cost": result.fun, "best_x": result.x.tolist(), "nfev": result.nfev,
-            "nit": result.nit, "elapsed": solver.elapsed, "message": result.message}
+            "nit": result.nit, "elapsed": solver.elapsed, "message": result.message, "nraced": solver.nraced}
 
 
 def run_job(spec: JobSpec, report: Report, control: Control = lambda: None) -> str:
@@ -105,6 +123,7 @@ def run_job(spec: JobSpec, report: Report, control: Control = lambda: None) -> s
             it = next(solver)
             report("iteration", {"iteration": it.iteration, "best_cost": it.best_cost, "mean_cost": it.mean_cost,
                                  "nfev": it.nfev, "elapsed": it.elapsed, "t": time.time(),
+                                 "raced": it.raced, "mean_is_bound": it.mean_is_bound, "nraced": solver.nraced,
                                  "best_x": it.best_x.tolist(), "evaluations": log.take()})
             if not solver.finished and time.monotonic() - last_checkpoint >= spec.checkpoint_seconds:
                 report("checkpoint", _checkpoint(solver))

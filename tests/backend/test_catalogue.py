@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 from heli_core.decision import PARAM_NAMES, PRESETS, bounds_table
-from heli_core.optimize import REGISTRY
+from heli_core.optimize import REGISTRY, SOLVERS
 from heli_core.options import OPTION_SPECS
 from heli_core.pid import PID_PRESETS
 from heli_core.scenarios import SCENARIOS
 
 
 def test_algorithms_are_the_registry(client):
-    assert client.http.get("/api/algorithms").json() == [info.to_dict() for info in REGISTRY.values()]
+    listed = client.http.get("/api/algorithms").json()
+    assert [{k: v for k, v in a.items() if k not in ("race_safe", "race_rule")} for a in listed] == \
+        [info.to_dict() for info in REGISTRY.values()]
+    # whether each races, as its solver class says: ga and ica do not (their decisions read losing costs)
+    assert {a["name"]: a["race_safe"] for a in listed} == {name: cls.race_safe for name, cls in SOLVERS.items()}
+    assert not any(a["race_safe"] for a in listed if a["name"] in ("ga", "ica"))
+    assert all(a["race_rule"] == SOLVERS[a["name"]].race_rule for a in listed)
 
 
 def test_presets_name_every_parameter(client):

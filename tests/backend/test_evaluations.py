@@ -40,8 +40,9 @@ def test_every_candidate_is_kept_with_its_cost(client):
     text = client.http.get(f"/api/jobs/{job['id']}/evaluations", params={"format": "csv"})
     assert text.headers["content-type"].startswith("text/csv")
     rows = list(csv.reader(io.StringIO(text.text)))
-    assert rows[0] == ["iteration", "cost", *PARAM_NAMES] and len(rows) == data["stored"] + 1
+    assert rows[0] == ["iteration", "cost", "raced", *PARAM_NAMES] and len(rows) == data["stored"] + 1
     assert float(rows[1][1]) == data["cost"][0]
+    assert [r[2] == "1" for r in rows[1:]] == data["raced"]
     history = client.http.get(f"/api/jobs/{job['id']}/history", params={"format": "csv"})
     lines = list(csv.DictReader(io.StringIO(history.text)))
     assert [float(r["best_cost"]) for r in lines] == [h["best_cost"] for h in client.history(job["id"])]
@@ -62,7 +63,9 @@ def test_parameter_importance_is_a_share_per_parameter(client):
     assert names == list(PARAM_NAMES)
     shares = [i["importance"] for i in result["importances"]]
     assert all(s >= 0 for s in shares) and sum(shares) == pytest.approx(1.0)
-    assert "permutation" in result["method"] and result["n"] == job["nfev"]
+    # fitted on the exact costs: every kept candidate but the raced ones (their costs are lower bounds)
+    raced = sum(client.http.get(f"/api/jobs/{job['id']}/evaluations").json()["raced"])
+    assert "permutation" in result["method"] and result["n"] == job["nfev"] - raced and result["raced"] == raced
     again = client.http.get(f"/api/jobs/{job['id']}/importance").json()
     assert again == result, "seeded: the same evaluations give the same figures"
 

@@ -9,7 +9,7 @@ from heli_core.decision import PARAM_NAMES
 
 from .conftest import long_job, recv_json, stream_job, tiny_job, wait_until
 
-HISTORY_KEYS = {"iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t"}
+HISTORY_KEYS = {"iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t", "raced", "mean_is_bound"}
 
 
 def _wait_iterations(client, job_id: int, at_least: int, timeout: float = 60):

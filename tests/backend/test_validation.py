@@ -42,6 +42,9 @@ BAD_JOBS = [
     ({"options": {"dt": "0.002"}}, ["options", "dt"], "number"),
     ({"options": {"roll_limit": 1}}, ["options", "roll_limit"], "true or false"),
     ({"label": 7}, ["label"], "string"),
+    ({"racing": "yes"}, ["racing"], "boolean"),
+    ({"racing": 1}, ["racing"], "boolean"),
+    ({"racing": None}, ["racing"], "boolean"),
     # out of bounds
     ({"iterations": 0}, ["iterations"], "greater than or equal to 1"),
     ({"iterations": 2001}, ["iterations"], "at most 2000", "HELITUNE_MAX_ITERATIONS"),

@@ -26,9 +26,9 @@ def _request(**overrides):
     return {"algorithm": "pso", "iterations": 10, "label": None} | overrides
 
 
-def _item(iteration, best_cost=1.0):
+def _item(iteration, best_cost=1.0, raced=0, mean_is_bound=False):
     return {"iteration": iteration, "best_cost": best_cost, "mean_cost": 2.0 * iteration, "nfev": 8 * iteration,
-            "elapsed": 0.1 * iteration, "t": 1000.0 + iteration}
+            "elapsed": 0.1 * iteration, "t": 1000.0 + iteration, "raced": raced, "mean_is_bound": mean_is_bound}
 
 
 def test_statuses_split_into_active_and_terminal():
@@ -310,19 +310,20 @@ def test_evaluations_are_kept_in_order_replaced_on_resume_and_capped(db):
     job_id = db.create_job(_request(), 1.0)["id"]
     other = db.create_job(_request(), 2.0)["id"]
     empty = db.evaluations(job_id)
-    assert [a.shape for a in empty] == [(0,), (0,), (0, 0)] and empty[2].dtype == np.dtype("<f4")
+    assert [a.shape for a in empty] == [(0,), (0,), (0, 0), (0,)] and empty.params.dtype == np.dtype("<f4")
     first = np.arange(6, dtype=float).reshape(3, 2) + 0.25
     assert db.add_evaluations(job_id, 1, first, np.array([3.0, 1.0, 2.0])) == 3
     assert db.add_evaluations(job_id, 2, first + 10, np.array([0.5, 0.7, 0.9])) == 3
     assert db.add_evaluations(other, 1, first[:1] * 0, np.array([9.0])) == 1
-    iterations, costs, params = db.evaluations(job_id)
+    iterations, costs, params, raced = db.evaluations(job_id)
     assert iterations.tolist() == [1, 1, 1, 2, 2, 2] and costs.tolist() == [3.0, 1.0, 2.0, 0.5, 0.7, 0.9]
+    assert raced.dtype == bool and not raced.any()  # no flags given: none raced
     assert params.dtype == np.dtype("<f4") and params.shape == (6, 2)
     assert params.tolist() == np.vstack([first, first + 10]).astype(np.float32).tolist()
     assert db.evaluations(job_id, limit=2)[1].tolist() == [3.0, 1.0]
     # a resumed run re-reports iteration 2: its rows are replaced, not added
     assert db.add_evaluations(job_id, 2, first[:2] + 20, np.array([0.1, 0.2])) == 2
-    iterations, costs, params = db.evaluations(job_id)
+    iterations, costs, params, _ = db.evaluations(job_id)
     assert iterations.tolist() == [1, 1, 1, 2, 2] and costs.tolist() == [3.0, 1.0, 2.0, 0.1, 0.2]
     assert params[-1].tolist() == (first[1] + 20).astype(np.float32).tolist()
     # the cap keeps the first candidates of the job, then none
@@ -333,3 +334,62 @@ def test_evaluations_are_kept_in_order_replaced_on_resume_and_capped(db):
     with db.transaction() as conn:
         conn.execute("DELETE FROM jobs WHERE id = ?", (job_id,))
     assert db.evaluations(job_id)[0].size == 0 and db.evaluations(other)[0].size == 1
+
+
+V4_TABLES = """
+CREATE TABLE jobs (id INTEGER PRIMARY KEY AUTOINCREMENT, label TEXT, status TEXT NOT NULL, request TEXT NOT NULL,
+    iterations INTEGER NOT NULL, iteration INTEGER NOT NULL DEFAULT 0, best_cost REAL, best_params TEXT,
+    nfev INTEGER NOT NULL DEFAULT 0, elapsed REAL, created_at REAL NOT NULL, started_at REAL, finished_at REAL,
+    error TEXT, message TEXT, worker_pid INTEGER, cancel_requested INTEGER NOT NULL DEFAULT 0, resumed_from INTEGER,
+    attempts TEXT NOT NULL DEFAULT '[]', client TEXT);
+CREATE TABLE iterations (job_id INTEGER NOT NULL REFERENCES jobs (id) ON DELETE CASCADE, iteration INTEGER NOT NULL,
+    best_cost REAL NOT NULL, mean_cost REAL NOT NULL, nfev INTEGER NOT NULL, elapsed REAL NOT NULL, t REAL NOT NULL,
+    PRIMARY KEY (job_id, iteration)) WITHOUT ROWID;
+INSERT INTO jobs (label, status, request, iterations, iteration, nfev, created_at)
+    VALUES ('old', 'completed', '{"spec_version": 2, "algorithm": "pso", "iterations": 2}', 2, 2, 16, 1.0);
+INSERT INTO iterations VALUES (1, 1, 0.5, 0.9, 8, 0.1, 1001.0), (1, 2, 0.4, 0.7, 16, 0.2, 1002.0);
+"""
+V4_EVALUATIONS = """
+CREATE TABLE evaluations (job_id INTEGER NOT NULL REFERENCES jobs (id) ON DELETE CASCADE, seq INTEGER NOT NULL,
+    iteration INTEGER NOT NULL, cost REAL NOT NULL, params BLOB NOT NULL, PRIMARY KEY (job_id, seq)) WITHOUT ROWID;
+INSERT INTO evaluations VALUES (1, 0, 1, 0.5, x'0000803f'), (1, 1, 1, 0.6, x'00000040');
+"""
+
+
+@pytest.mark.parametrize("with_evaluations", [True, False])
+def test_a_version_4_file_gains_the_racing_columns_and_its_rows_read_as_not_raced(tmp_path, with_evaluations):
+    path = tmp_path / "v4.sqlite3"
+    with sqlite3.connect(path) as conn:  # schema 4: no raced, mean_is_bound, nraced (evaluations maybe absent)
+        conn.executescript(V4_TABLES + (V4_EVALUATIONS if with_evaluations else "") + "PRAGMA user_version=4;")
+    db = Database(path)
+    assert db._conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    assert db.get_job(1)["nraced"] == 0 and db.get_job(1)["label"] == "old"
+    assert [(i["best_cost"], i["raced"], i["mean_is_bound"]) for i in db.history(1)] == \
+        [(0.5, 0, False), (0.4, 0, False)]
+    iterations, costs, params, raced = db.evaluations(1)
+    if with_evaluations:  # the rows stored before racing: kept, none raced
+        assert costs.tolist() == [0.5, 0.6] and params.tolist() == [[1.0], [2.0]] and raced.tolist() == [False, False]
+    else:
+        assert costs.size == 0
+    # new rows carry their flags
+    db.add_iterations(1, [_item(3, raced=4, mean_is_bound=True)])
+    assert db.history(1)[-1] == _item(3, raced=4, mean_is_bound=True)
+    db.add_evaluations(1, 3, np.array([[3.0], [4.0]]), np.array([0.3, 0.9]), np.array([False, True]))
+    assert db.evaluations(1).raced.tolist()[-2:] == [False, True]
+    db.update_job(1, nraced=4)
+    assert db.get_job(1)["nraced"] == 4
+    db.close()
+
+
+def test_the_racing_columns_refuse_what_racing_cannot_mean(db):
+    job_id = db.create_job(_request(), 1.0)["id"]
+    assert db.get_job(job_id)["nraced"] == 0
+    with pytest.raises(sqlite3.IntegrityError):
+        db.add_iterations(job_id, [_item(1, raced=-1)])
+    with pytest.raises(sqlite3.IntegrityError):
+        db.update_job(job_id, nraced=-1)
+    with pytest.raises(ValueError, match="raced: one flag per cost"):
+        db.add_evaluations(job_id, 1, np.zeros((2, 25)), np.array([1.0, 2.0]), np.array([True]))
+    # an iteration reported without the racing fields (a worker from before racing) was not raced
+    db.add_iterations(job_id, [{k: v for k, v in _item(1).items() if k not in ("raced", "mean_is_bound")}])
+    assert db.history(job_id) == [_item(1)]

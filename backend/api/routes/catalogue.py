@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query
 
 from heli_core.cost import COST_FIELDS
 from heli_core.decision import PRESETS, bounds_table, dict_from_vector
-from heli_core.optimize import REGISTRY
+from heli_core.optimize import REGISTRY, SOLVERS
 from heli_core.options import OPTION_SPECS, PROFILES, profile_scenarios
 from heli_core.pid import PID_PARAM_NAMES, PID_PRESETS
 from heli_core.scenarios import SCENARIOS
@@ -18,10 +18,17 @@ from ...schemas import ProfileName
 router = APIRouter(prefix="/api", tags=["catalogue"])
 
 
+def algorithm_entry(name: str) -> dict[str, Any]:
+    """AlgorithmInfo.to_dict() with whether the solver races (a job's `racing` acts only then) and why."""
+    return REGISTRY[name].to_dict() | {"race_safe": SOLVERS[name].race_safe, "race_rule": SOLVERS[name].race_rule}
+
+
 @router.get("/algorithms", summary="The optimizers and their hyperparameters",
-            responses={200: {"content": {"application/json": {"example": [REGISTRY["pso"].to_dict()]}}}})
+            description="Each with `race_safe` (a job's `racing` acts only for these) and `race_rule` (what its "
+                        "racing compares, or why it does not race).",
+            responses={200: {"content": {"application/json": {"example": [algorithm_entry("pso")]}}}})
 async def algorithms() -> list[dict[str, Any]]:
-    return [info.to_dict() for info in REGISTRY.values()]
+    return [algorithm_entry(name) for name in REGISTRY]
 
 
 def _presets() -> dict[str, Any]:

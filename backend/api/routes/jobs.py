@@ -83,14 +83,17 @@ class Evaluations(BaseModel):
     stored: int = Field(description="candidates kept (the first HELITUNE_MAX_EVALUATIONS_PER_JOB)")
     cap: int = Field(description="HELITUNE_MAX_EVALUATIONS_PER_JOB")
     iteration: list[int] = Field(description="the iteration of each candidate")
-    cost: list[float]
+    cost: list[float] = Field(description="each candidate's cost; a lower bound of it where `raced`")
+    raced: list[bool] = Field(description="whether each candidate stopped early (exact racing): its `cost` is then "
+                                          "a lower bound above what the algorithm's decision needed, not its cost")
     params: list[list[float]] = Field(description="the 25 parameters of each candidate (float32 precision)")
 
 
 class Importance(BaseModel):
     job_id: int
     method: str
-    n: int = Field(description="candidates the model was fitted on")
+    n: int = Field(description="candidates the model was fitted on (exact costs only)")
+    raced: int = Field(description="raced candidates left out: their costs are lower bounds")
     r2: float = Field(description="R^2 of the random forest on them")
     importances: list[dict[str, Any]] = Field(description="[{name, importance (share, sums to 1), std}]")
 
@@ -103,29 +106,35 @@ async def job_history(job_id: JobId, jobs: JobsDep, format: Format = "json") -> 
 
 
 @router.get("/jobs/{job_id}/evaluations", response_model=Evaluations, summary="Every evaluated candidate kept",
-            description="Parameters, cost and iteration of each candidate the job's objective evaluated, in the "
-                        "order evaluated, up to HELITUNE_MAX_EVALUATIONS_PER_JOB per job (the first ones).",
+            description="Parameters, cost, raced flag and iteration of each candidate the job's objective evaluated, "
+                        "in the order evaluated, up to HELITUNE_MAX_EVALUATIONS_PER_JOB per job (the first ones). "
+                        "A raced candidate's cost is a lower bound (exact racing).",
             responses={**NOT_FOUND, **CSV})
 async def job_evaluations(job_id: JobId, jobs: JobsDep, settings: SettingsDep, format: Format = "json") -> Any:
-    iterations, costs, params = jobs.evaluations(job_id)
+    kept = jobs.evaluations(job_id)
     if format == "csv":
-        return csv_download(evaluations_csv(iterations, costs, params), f"job-{job_id}-evaluations.csv")
+        return csv_download(evaluations_csv(kept.iteration, kept.cost, kept.params, kept.raced),
+                            f"job-{job_id}-evaluations.csv")
     return {"job_id": job_id, "parameters": list(PARAM_NAMES), "nfev": jobs.get(job_id).nfev or 0,
-            "stored": len(costs), "cap": settings.max_evaluations_per_job, "iteration": iterations.tolist(),
-            "cost": costs.tolist(), "params": [[float(v) for v in row] for row in params]}
+            "stored": len(kept.cost), "cap": settings.max_evaluations_per_job, "iteration": kept.iteration.tolist(),
+            "cost": kept.cost.tolist(), "raced": kept.raced.tolist(),
+            "params": [[float(v) for v in row] for row in kept.params]}
 
 
 @router.get("/jobs/{job_id}/importance", response_model=Importance, summary="Parameter importance",
-            description="Permutation importance of a random forest fitted to the kept candidates "
-                        "(backend/analysis.py, scikit-learn); 409 with fewer than "
-                        f"{IMPORTANCE_MIN_EVALUATIONS} candidates.",
+            description="Permutation importance of a random forest fitted to the kept candidates whose cost is "
+                        "exact (raced ones, whose costs are lower bounds, are left out; backend/analysis.py, "
+                        f"scikit-learn); 409 with fewer than {IMPORTANCE_MIN_EVALUATIONS} exact candidates.",
             responses={**NOT_FOUND, **CONFLICT})
 async def job_importance(job_id: JobId, jobs: JobsDep) -> dict[str, Any]:
-    _, costs, params = jobs.evaluations(job_id)
-    if len(costs) < IMPORTANCE_MIN_EVALUATIONS:
-        raise JobConflict(f"job {job_id} has {len(costs)} evaluated candidates kept; parameter importance needs "
-                          f"at least {IMPORTANCE_MIN_EVALUATIONS}")
-    return {"job_id": job_id, **await anyio.to_thread.run_sync(parameter_importance, params, costs)}
+    kept = jobs.evaluations(job_id)
+    exact = int((~kept.raced).sum())
+    if exact < IMPORTANCE_MIN_EVALUATIONS:
+        raise JobConflict(f"job {job_id} has {exact} evaluated candidates kept with an exact cost "
+                          f"({len(kept.cost) - exact} raced left out); parameter importance needs at least "
+                          f"{IMPORTANCE_MIN_EVALUATIONS}")
+    return {"job_id": job_id,
+            **await anyio.to_thread.run_sync(parameter_importance, kept.params, kept.cost, kept.raced)}
 
 
 @router.delete("/jobs/{job_id}", response_model=JobPublic, summary="Cancel a queued or running job",
