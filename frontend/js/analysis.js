@@ -3,7 +3,7 @@
 // by cost, a slice plot (cost against one parameter), the parameter importance the service
 // computes (GET /api/jobs/{id}/importance), and CSV/JSON exports. Shown for #/jobs/N.
 import { api } from "./api.js";
-import { bus } from "./store.js";
+import { bus, catalog, jobs } from "./store.js";
 import { h, $, fmt } from "./util.js";
 import { themed, axisColors, observeChart, PLOT_CONFIG } from "./plots.js";
 
@@ -50,11 +50,35 @@ export class AnalysisView {
         : "No evaluated candidates kept for this job yet.";
       const select = $("#analysis-slice-param");
       if (!select.options.length) select.replaceChildren(...data.parameters.map((p) => h("option", { value: p }, p)));
+      this.showRacing(id);
       this.draw();
       this.loadImportance(id);
     } catch (err) {
       status.textContent = `Could not load the evaluations: ${err.message}`;
     }
+  }
+
+  /** The run's racing setting and how many of its evaluations came back as lower bounds. */
+  async showRacing(id) {
+    const line = $("#analysis-racing");
+    let job = jobs.get(id);
+    if (!job || job.racing === undefined) {
+      try { job = await api.get(`api/jobs/${id}`); } catch { line.textContent = ""; return; }
+      if (this.jobId !== id) return;
+    }
+    const kept = (this.data.raced || []).filter(Boolean).length;
+    line.dataset.racing = job.racing ? "on" : "off";
+    line.dataset.raced = kept;
+    const algorithm = catalog.algorithms.find((a) => a.name === job.request?.algorithm);
+    if (!job.racing) {
+      line.textContent = job.request?.racing === false ? "Racing off: every candidate was simulated to the end."
+        : `Racing asked, but ${algorithm?.label ?? job.request?.algorithm} ` +
+          `${algorithm?.race_rule ?? "does not race"}; every candidate was simulated to the end.`;
+      return;
+    }
+    line.textContent = `Racing on (exact: the same result as without): ${job.nraced ?? 0} of ${job.nfev} evaluations ` +
+      `stopped early, ${kept} of them among the kept candidates; their costs are lower bounds (≥ in the slice, ` +
+      "left out of the importance).";
   }
 
   draw() {
@@ -82,10 +106,15 @@ export class AnalysisView {
     const name = $("#analysis-slice-param").value;
     const k = this.data.parameters.indexOf(name);
     const axes = axisColors();
+    const raced = this.data.raced || this.data.cost.map(() => false); // a raced cost is a lower bound
     window.Plotly.react($("#analysis-slice"), [{
       type: "scattergl", mode: "markers", x: this.data.params.map((p) => p[k]), y: this.data.cost,
-      marker: { size: 4, color: this.data.iteration, colorscale: "Blues", showscale: true, colorbar: { title: { text: "iteration" } } },
-      hovertemplate: `${name} %{x:.4g}<br>RMSE %{y:.4g} rad<extra></extra>`,
+      text: raced.map((r) => (r ? "≥ " : "")), customdata: raced.map((r) => (r ? " (raced: a lower bound)" : "")),
+      marker: {
+        size: 4, color: this.data.iteration, colorscale: "Blues", showscale: true, colorbar: { title: { text: "iteration" } },
+        symbol: raced.map((r) => (r ? "triangle-up-open" : "circle")),
+      },
+      hovertemplate: `${name} %{x:.4g}<br>RMSE %{text}%{y:.4g} rad%{customdata}<extra></extra>`,
     }], {
       ...themed(), margin: { l: 64, r: 16, t: 10, b: 44 }, uirevision: name,
       xaxis: { title: { text: name }, ...axes }, yaxis: { title: { text: "cost (RMSE) [rad]" }, type: "log", ...axes },

@@ -549,17 +549,43 @@ export class OptimizeTab {
       const job = jobs.get(id);
       return {
         type: "scatter", mode: "lines+markers", name: `#${id} ${job ? algorithmLabel(job.request?.algorithm) : ""}`,
+        legendgroup: `job-${id}`,
         x: items.map((it) => it.iteration), y: items.map((it) => it.best_cost),
         line: { color: PALETTE[i % PALETTE.length], dash: DASHES[i % DASHES.length], width: 2 },
         marker: { symbol: SYMBOLS[i % SYMBOLS.length], size: 5 },
         hovertemplate: "iteration %{x}<br>best RMSE %{y:.4g}<extra>%{fullData.name}</extra>",
       };
     });
+    // Each job's population mean, behind a legend click (a diverged candidate's penalty puts it
+    // far above the best): where racing stopped a candidate early, the mean counts a lower bound
+    // of its cost, so that iteration's mean is itself a lower bound ("≥", an open triangle).
+    const means = ids.map((id, i) => meanTrace(id, historyOf(id), PALETTE[i % PALETTE.length]));
     const points = traces.reduce((n, t) => n + t.x.length, 0);
     this.chart.dataset.points = points;
     this.chart.dataset.traces = traces.length;
+    this.chart.dataset.boundMeans = means.reduce((n, t) => n + t.bounds, 0);
     $("#conv-empty").hidden = ids.length > 0;
     const last = Math.max(0, ...traces.map((t) => t.x.at(-1) ?? 0));
-    window.Plotly.react(this.chart, traces, convergenceLayout({}, !ids.length, last), PLOT_CONFIG);
+    window.Plotly.react(this.chart, [...traces, ...means.map((t) => t.trace)], convergenceLayout({}, !ids.length, last),
+      PLOT_CONFIG);
   }
+}
+
+/** The population-mean trace of job `id` ({trace, bounds}: bounds = iterations whose mean is a
+ * lower bound); hidden until its legend entry is clicked. */
+export function meanTrace(id, items, color) {
+  const bounds = items.filter((it) => it.mean_is_bound).length;
+  const text = items.map((it) => (it.mean_is_bound
+    ? `≥ ${fmt(it.mean_cost)} (lower bound: ${it.raced ?? 0} raced)` : fmt(it.mean_cost)));
+  return {
+    bounds,
+    trace: {
+      type: "scatter", mode: "lines+markers", visible: "legendonly", legendgroup: `job-${id}`,
+      name: `#${id} population mean${bounds ? " (lower bound where raced)" : ""}`,
+      x: items.map((it) => it.iteration), y: items.map((it) => it.mean_cost), text,
+      line: { color, dash: "dot", width: 1 },
+      marker: { size: 6, symbol: items.map((it) => (it.mean_is_bound ? "triangle-up-open" : "circle-open")) },
+      hovertemplate: "iteration %{x}<br>population mean %{text}<extra>%{fullData.name}</extra>",
+    },
+  };
 }

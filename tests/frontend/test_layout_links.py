@@ -454,7 +454,7 @@ def test_a_jobs_analysis_views_and_exports(page, api, finished):
     assert links.count() == 4
     csv_href = page.get_attribute("#analysis-exports a:has-text('evaluations CSV')", "href")
     text = page.evaluate("async (href) => (await fetch(href)).text()", csv_href)
-    assert text.splitlines()[0].split(",")[:3] == ["iteration", "cost", data["parameters"][0]]
+    assert text.splitlines()[0].split(",")[:4] == ["iteration", "cost", "raced", data["parameters"][0]]
     assert len(text.strip().splitlines()) == data["stored"] + 1
     screenshot(page, "analysis")
     # leaving the job hides the card
