@@ -190,7 +190,7 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
     if workers < 1:
         raise ValueError(f"workers: must be at least 1, got {workers}")
     per_run = {alg: evaluations_per_run(config, alg) for alg in dict.fromkeys(a for a, _ in runs)}
-    races = {alg: bool(getattr(config, "racing", True)) and SOLVERS[alg].race_safe for alg in per_run}
+    races = {alg: config.racing and SOLVERS[alg].race_safe for alg in per_run}
     probe = probe_problem(config, probe_seconds, racing=any(races.values()))
     share = min(max(1, cores // workers) / cores, 1.0 / workers)  # a worker's share of the probe's throughput
     evaluations = [per_run[alg][0] * f for (alg, _), f in zip(runs, left)]

@@ -178,3 +178,10 @@ def test_the_estimate_measures_what_racing_saves_for_the_algorithms_that_race():
     ga = estimate_campaign(CampaignConfig(runs=1, iterations=3, population=8, algorithms=("ga",), profile="rig",
                                           options={"t_final": 1.0}), workers=1, probe_seconds=0)
     assert ga.raced_runs == 0 and ga.race_factor == 1.0 and "racing" not in ga.describe()
+
+
+def test_a_campaign_without_racing_is_estimated_without_it():
+    config = CampaignConfig(runs=1, iterations=3, population=8, algorithms=("pso",), profile="rig",
+                            options={"t_final": 1.0}, racing=False)
+    estimate = estimate_campaign(config, workers=1, probe_seconds=0)
+    assert estimate.raced_runs == 0 and estimate.race_factor == 1.0
