@@ -127,12 +127,13 @@ class HelicopterProblem:
     def bounds_for(self, algorithm: str) -> np.ndarray:
         return bounds_for(algorithm, self.bound_policy)
 
-    def _aggregate(self, X: np.ndarray, packs: list[PackedProblem],
-                   thresholds: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    def _aggregate(self, X: np.ndarray, packs: list[PackedProblem], thresholds: np.ndarray | None,
+                   lift: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(costs, raced): the worst (or mean) over ``packs`` of every row, the scenarios side by
         side (batch_cost_scenarios), the aggregate formed in scenario order as one scenario after
         another forms it. With ``thresholds`` the rows race in stages: each scenario of race_lead
-        alone, in its order, then the rest side by side, each stage for the rows still in."""
+        alone, in its order, then the rest side by side, each stage for the rows still in; a raced
+        row's cost is its bound, lifted by ``lift`` (3, n; batch_cost_scenarios)."""
         mean = self.cost.robust_aggregate == "mean" and len(packs) > 1
         n, n_scen = X.shape[0], len(packs)
         known = np.full((n, n_scen), np.nan)
@@ -147,7 +148,8 @@ class HelicopterProblem:
                 break
             todo = np.where(np.isnan(known[rows]), 0.0, known[rows])  # 0: a scenario not begun counts 0 in the bound
             todo[:, stage] = np.nan
-            answer = self._batch(X[rows], packs, None if thresholds is None else thresholds[rows], mean, todo)
+            answer = self._batch(X[rows], packs, None if thresholds is None else thresholds[rows], mean, todo,
+                                 None if lift is None else lift[:, rows])
             known[np.ix_(rows, stage)] = answer.costs[:, stage]
             raced[rows], bounds[rows] = answer.raced, answer.bounds
         costs = known[:, 0].copy()
@@ -158,8 +160,8 @@ class HelicopterProblem:
         return np.where(raced, bounds, costs), raced
 
     def _batch(self, X: np.ndarray, packs: list[PackedProblem], thresholds: np.ndarray | None, mean: bool,
-               known: np.ndarray) -> Any:
-        answer = batch_cost_scenarios(X, packs, thresholds, mean=mean, known=known)
+               known: np.ndarray, lift: np.ndarray | None = None) -> Any:
+        answer = batch_cost_scenarios(X, packs, thresholds, mean=mean, known=known, lift=lift)
         self.simulated_seconds += float(answer.steps.sum()) * float(packs[0].opt[K.OPT_DT])
         return answer
 
@@ -218,16 +220,27 @@ class HelicopterProblem:
         if self._packed_half:
             rows = live[~lost]  # exact at the full step: the half step decides the rest
             if rows.size:
-                refined, lost_half = self._aggregate(X[rows], self._packed_half, limits[rows])
                 full = costs[rows]
-                costs[rows] = np.maximum(full, refined)
-                raced[rows] = lost_half
+                refined, lost_half = self._aggregate(X[rows], self._packed_half, limits[rows], self._step_lift(full))
+                both = ~lost_half  # simulated to the end at both steps: the exact cost of __call__
+                costs[rows[lost_half]] = refined[lost_half]  # the lifted bound
+                exact = np.maximum(full[both], refined[both])
                 if self.cost.step_tolerance is not None:
-                    both = ~lost_half  # simulated to the end at both steps: the exact cost of __call__
                     moved = np.abs(refined[both] - full[both])
-                    costs[rows[both]] = costs[rows[both]] + np.where(moved > self.cost.step_tolerance,
-                                                                     STEP_PENALTY, 0.0)
+                    exact = exact + np.where(moved > self.cost.step_tolerance, STEP_PENALTY, 0.0)
+                costs[rows[both]] = exact
+                raced[rows] = lost_half
         return costs, raced
+
+    def _step_lift(self, full: np.ndarray) -> np.ndarray:
+        """The half-step pass's lift (batch_cost_scenarios): the cost is at least the full step's
+        cost ``full``, and once the half step's is above it by more than the tolerance the penalty
+        is certain (required beyond a relative 1e-12 margin, so that the exact cost's own rounding
+        of the difference agrees)."""
+        tolerance = self.cost.step_tolerance
+        if tolerance is None:
+            return np.vstack([full, np.full(full.size, np.inf), np.zeros(full.size)])
+        return np.vstack([full, (full + tolerance) * (1.0 + 1e-12), np.full(full.size, STEP_PENALTY)])
 
     def to_dict(self) -> dict[str, Any]:
         """The run files' "problem": the cost's fields flat beside options and bound_policy."""

@@ -328,11 +328,13 @@ class ScenarioCosts:
 
 
 def batch_cost_scenarios(X: np.ndarray, packs: list[PackedProblem], thresholds: np.ndarray | None = None,
-                         mean: bool = False, known: np.ndarray | None = None) -> ScenarioCosts:
+                         mean: bool = False, known: np.ndarray | None = None,
+                         lift: np.ndarray | None = None) -> ScenarioCosts:
     """batch_cost of every row in every scenario of ``packs`` (one options set: the same opt and
     eta; each its plant and disturbances), one lane per (row, scenario), and exact racing of the
     rows' worst (``mean``: mean) cost against ``thresholds`` (kernel.population_costs_scenarios);
-    ``known`` (n, S): costs already simulated, NaN where to simulate."""
+    ``known`` (n, S): costs already simulated, NaN where to simulate; ``lift`` (3, n): what a raced
+    row's cost is at least given its aggregate (kernel.fuzzy_costs_scenarios)."""
     X = np.ascontiguousarray(np.atleast_2d(X), dtype=np.float64)
     first = packs[0]
     if any(not (np.array_equal(p.opt, first.opt) and np.array_equal(p.eta, first.eta)) for p in packs[1:]):
@@ -341,7 +343,7 @@ def batch_cost_scenarios(X: np.ndarray, packs: list[PackedProblem], thresholds: 
     dists = np.stack([np.concatenate((p.dist_start, p.dist_mag)) for p in packs])
     limits = None if thresholds is None else np.asarray(thresholds, dtype=np.float64)
     return ScenarioCosts(*K.population_costs_scenarios(X, plants, first.eta, first.opt, dists,
-                                                       numba.get_num_threads(), limits, mean, known))
+                                                       numba.get_num_threads(), limits, mean, known, lift))
 
 
 __all__ = ["simulate", "cost", "batch_cost", "batch_cost_raced", "batch_cost_scenarios", "ScenarioCosts", "SimulationResult", "pack", "PackedProblem",

@@ -321,6 +321,14 @@ def _swap_columns(a: np.ndarray, i: int, j: int) -> None:
         a[r, j] = tmp
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _no_lift(rows: int) -> np.ndarray:
+    """fuzzy_costs_scenarios's lift that changes nothing: max(a, 0) + 0."""
+    lift = np.zeros((3, rows))
+    lift[1, :] = np.inf
+    return lift
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                       dist_start: np.ndarray, dist_mag: np.ndarray) -> np.ndarray:
@@ -329,7 +337,8 @@ def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np
     scenario and no thresholds)."""
     out, _, _, _ = fuzzy_costs_scenarios(X, plant.reshape(1, -1), eta, opt,
                                          np.concatenate((dist_start, dist_mag)).reshape(1, -1),
-                                         np.full(X.shape[0], np.inf), False, np.full((X.shape[0], 1), np.nan))
+                                         np.full(X.shape[0], np.inf), False, np.full((X.shape[0], 1), np.nan),
+                                         _no_lift(X.shape[0]))
     return out[:, 0].copy()
 
 
@@ -341,7 +350,8 @@ def fuzzy_costs_lanes_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, o
     (costs, raced), a raced row's cost its bound."""
     out, raced, bounds, _ = fuzzy_costs_scenarios(X, plant.reshape(1, -1), eta, opt,
                                                   np.concatenate((dist_start, dist_mag)).reshape(1, -1),
-                                                  thresholds, False, np.full((X.shape[0], 1), np.nan))
+                                                  thresholds, False, np.full((X.shape[0], 1), np.nan),
+                                                  _no_lift(X.shape[0]))
     costs = out[:, 0].copy()
     for i in range(X.shape[0]):
         if raced[i]:
@@ -351,8 +361,8 @@ def fuzzy_costs_lanes_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, o
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, opt: np.ndarray,
-                          dists: np.ndarray, thresholds: np.ndarray, mean: bool,
-                          known: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                          dists: np.ndarray, thresholds: np.ndarray, mean: bool, known: np.ndarray,
+                          lift: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """closed_loop_cost of every row of X in each of S scenarios (plants (S, PLANT_SIZE), dists
     (S, 6): dist_start then dist_mag), one lane per (row, scenario), all stepped together on
     this thread, and exact racing (issue 26) against a threshold per row.
@@ -366,7 +376,11 @@ def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, op
 
     ``known`` (rows, S): a row's cost in a scenario already simulated (a finite value: that pair
     gets no lane, and the bound reads the value), NaN for the pairs to simulate. The bound
-    counts a pair neither known nor simulated yet as 0.
+    counts a pair neither known nor simulated yet as 0. ``lift`` (3, rows): what the row's cost is
+    at least, given its aggregate a: max(a, lift[0]) + (lift[2] if a > lift[1] else 0), a
+    non-decreasing function of a, so it bounds the cost too (the step check's half-step pass:
+    lift[0] the full step's cost, and once a exceeds it by more than the tolerance the penalty
+    is certain); 0, inf, 0 for none.
 
     Returns (costs (rows, S), raced (rows,), bounds (rows,), steps (rows, S)): a finished lane's
     cost bit for bit closed_loop_cost's; a raced row's bound (above its threshold, at most its
@@ -420,7 +434,7 @@ def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, op
     bounds = np.zeros(rows)
     if n_lanes > 0:
         _lanes_loop(rows, n_scen, n_lanes, coef, lp, eta, opt, ld, state, signals, work, bad, pair, out, steps,
-                    ended, rates, forces, thresholds, raced, bounds, mean)
+                    ended, rates, forces, thresholds, raced, bounds, mean, lift)
     return out[:pairs].copy().reshape(rows, n_scen), raced, bounds, steps[:pairs].copy().reshape(rows, n_scen)
 
 
@@ -428,13 +442,14 @@ def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, op
 def _lanes_loop(rows: int, n_scen: int, n_lanes: int, coef: np.ndarray, lp: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                 ld: np.ndarray, state: np.ndarray, signals: np.ndarray, work: np.ndarray, bad: np.ndarray,
                 pair: np.ndarray, out: np.ndarray, steps: np.ndarray, ended: np.ndarray, rates: np.ndarray,
-                forces: np.ndarray, limits: np.ndarray, raced: np.ndarray, bounds: np.ndarray, mean: bool) -> None:
+                forces: np.ndarray, limits: np.ndarray, raced: np.ndarray, bounds: np.ndarray, mean: bool,
+                lift: np.ndarray) -> None:
     """fuzzy_costs_scenarios's loop, on borrowed views of the arrays it allocated (see borrowed:
     here the dozens of row views a step takes would each cost an atomic reference count)."""
     coef, lp, eta, opt, ld = borrowed(coef), borrowed(lp), borrowed(eta), borrowed(opt), borrowed(ld)
     state, signals, work, bad, pair = borrowed(state), borrowed(signals), borrowed(work), borrowed(bad), borrowed(pair)
     out, steps, ended, rates, forces = borrowed(out), borrowed(steps), borrowed(ended), borrowed(rates), borrowed(forces)
-    limits, raced, bounds = borrowed(limits), borrowed(raced), borrowed(bounds)
+    limits, raced, bounds, lift = borrowed(limits), borrowed(raced), borrowed(bounds), borrowed(lift)
     y, k1, k2, k3, k4, ytmp = state[0], state[1], state[2], state[3], state[4], state[5]
     sig, scratch_sig = signals[0], signals[1]
     phi = work[W_PHI:W_SUMS]
@@ -543,6 +558,10 @@ def _lanes_loop(rows: int, n_scen: int, n_lanes: int, coef: np.ndarray, lp: np.n
                         bound = v if sc == 0 else max(bound, v)
                 if mean:
                     bound = bound / n_scen
+                lifted = max(bound, lift[0, i])
+                if bound > lift[1, i]:
+                    lifted += lift[2, i]
+                bound = lifted
                 if bound > limits[i]:  # lost: its cost is at least the bound
                     raced[i] = True
                     bounds[i] = bound
@@ -643,8 +662,8 @@ def population_costs_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, op
 
 def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                                dists: np.ndarray, threads: int, thresholds: np.ndarray | None,
-                               mean: bool = False, known: np.ndarray | None = None
-                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                               mean: bool = False, known: np.ndarray | None = None,
+                               lift: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """closed_loop_cost of every row of X in each scenario (plants (S, 6), dists (S, 6): dist_start
     then dist_mag), bit for bit, spread over ``threads`` threads (the caller passes
     numba.get_num_threads()): (costs (n, S), raced (n,), bounds (n,), steps (n, S)) as
@@ -659,7 +678,8 @@ def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarra
 
     ``thresholds`` (n,) or None: a block of lanes may stop a row once its worst (``mean``: mean)
     cost over the scenarios is known to exceed its threshold (fuzzy_costs_scenarios). ``known``
-    (n, S) or None: costs already simulated (NaN: to simulate), as there. Rows computed one at a
+    (n, S) or None: costs already simulated (NaN: to simulate), and ``lift`` (3, n) or None, as
+    there. Rows computed one at a
     time are exact, and count every sample as simulated."""
     X = np.ascontiguousarray(X, dtype=np.float64)
     if X.shape[0] == 0:
@@ -673,6 +693,9 @@ def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarra
     bounds = np.zeros(n)
     known = np.full((n, n_scen), np.nan) if known is None else np.ascontiguousarray(known, dtype=np.float64)
     todo = np.isnan(known)
+    if lift is None:
+        lift = np.vstack([np.zeros(n), np.full(n, np.inf), np.zeros(n)])
+    lift = np.ascontiguousarray(lift, dtype=np.float64)
     steps = np.where(todo, int(opt[OPT_N_STEPS]) + 1, 0).astype(np.int64)
     limits = np.full(n, np.inf) if thresholds is None else np.ascontiguousarray(thresholds, dtype=np.float64)
     pairs = int(todo.sum())
@@ -689,7 +712,7 @@ def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarra
                 return
             (costs[lo:hi], raced[lo:hi], bounds[lo:hi],
              steps[lo:hi]) = fuzzy_costs_scenarios(X[lo:hi], plants, eta, opt, dists, limits[lo:hi].copy(), mean,
-                                                   known[lo:hi].copy())
+                                                   known[lo:hi].copy(), lift[:, lo:hi].copy())
     else:
         chunks = max(1, min(threads, n))
         spans = [(c * n // chunks, (c + 1) * n // chunks) for c in range(chunks)]

@@ -103,3 +103,28 @@ def test_the_pid_is_not_raced():
     gains = np.vstack([np.full(9, g) for g in (1.0, 2.0, 3.0)])
     costs, raced = pid.race(gains, np.zeros(3))
     assert not raced.any() and np.array_equal(costs, pid(gains))
+
+
+@pytest.mark.parametrize("profile, preset", [("paper", "helitune_de"), ("rig", "rig_mpso")])
+def test_a_certain_step_penalty_races_too(profile, preset):
+    """The half step's pass knows the full step's cost: once the half step's exceeds it by more
+    than the tolerance the penalty is certain, so a candidate that loses only by its penalty
+    leaves early as well, and every decision is still the exact cost's."""
+    options, scenarios = options_for_profile(profile, SHORT), profile_scenarios(profile)
+    X = _population(30, preset, seed=5)
+    cost = {"robust": True, "robust_aggregate": "worst", "effort_weight": 0.01}
+    moved = np.abs(HelicopterProblem(options=options.refined(), robust_scenarios=scenarios, **cost)(X)
+                   - HelicopterProblem(options=options, robust_scenarios=scenarios, **cost)(X))
+    problem = HelicopterProblem(options=options, robust_scenarios=scenarios, step_check=True,
+                                step_tolerance=float(np.median(moved)), **cost)  # about half of them penalized
+    exact = problem(X)
+    unpenalized = HelicopterProblem(replace(problem.cost, step_tolerance=None), options=problem.options,
+                                    robust_scenarios=problem.robust_scenarios)(X)
+    penalized = exact > unpenalized
+    thresholds = unpenalized + 0.5 * (exact - unpenalized)  # only the penalty puts a candidate above its threshold
+    assert penalized.any()
+    costs, raced = problem.race(X, thresholds)
+    _assert_exact_decisions(exact, costs, raced, thresholds)
+    assert not raced[~penalized].any()
+    if profile == "paper":  # the rig's half step moves a cost by little, and late: it rarely races there
+        assert raced[penalized].any()
