@@ -49,7 +49,7 @@ def bounds_for(algorithm: str, bound_policy: str = "paper") -> np.ndarray:
 OUT_OF_DOMAIN_COST = 2.0 * K.DIVERGED_COST
 
 # The scenarios a race (HelicopterProblem.race) simulates first, one at a time, for each profile's
-# scenario set (the others then run side by side): those most often a candidate's worst. Measured
+# scenario set (then the others, one at a time too): those most often a candidate's worst. Measured
 # over the second half of a PSO run (pop 30, 40 iterations, worst-case cost with effort 0.01): rig
 # mass_1_1 53 %, disturbance_rig 38 %; paper disturbance 50 %, mass_1_5 32 %. On the rig that PSO
 # run simulated 2.7x less with both leads, 2.3x with mass_1_1 alone, 1.2x with all four side by
@@ -131,15 +131,15 @@ class HelicopterProblem:
                    lift: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(costs, raced): the worst (or mean) over ``packs`` of every row, the scenarios side by
         side (batch_cost_scenarios), the aggregate formed in scenario order as one scenario after
-        another forms it. With ``thresholds`` the rows race in stages: each scenario of race_lead
-        alone, in its order, then the rest side by side, each stage for the rows still in; a raced
+        another forms it. With ``thresholds`` the rows race in stages, one scenario a stage, those of
+        race_lead first, each stage for the rows still in; a raced
         row's cost is its bound, lifted by ``lift`` (3, n; batch_cost_scenarios)."""
         mean = self.cost.robust_aggregate == "mean" and len(packs) > 1
         n, n_scen = X.shape[0], len(packs)
         known = np.full((n, n_scen), np.nan)
         order = [s for s in self.race_lead if s < n_scen] if thresholds is not None else []
         rest = [s for s in range(n_scen) if s not in order]
-        stages = [[s] for s in order] + ([rest] if rest else [])
+        stages = [[s] for s in order + rest] if thresholds is not None else [rest]
         raced = np.zeros(n, dtype=bool)
         bounds = np.zeros(n)
         for stage in stages or [rest]:
@@ -200,11 +200,11 @@ class HelicopterProblem:
         """Exact racing (issue 26): (costs, raced). A candidate may stop simulating once its cost
         is known to exceed its threshold: raced[i] is then True and costs[i] a lower bound above
         thresholds[i] (at most the exact cost), so every comparison against the threshold decides
-        as the exact cost would. Every other cost is bit for bit __call__'s. All scenarios run
-        side by side, and a candidate that lost in one leaves them all (its worst or mean cost
-        is bounded by what it has so far in each); the step check's half-step simulations run
-        only for the candidates that did not lose at the full step. The PID (its gains run one
-        candidate at a time) is computed exactly."""
+        as the exact cost would. Every other cost is bit for bit __call__'s. The scenarios run one
+        after another (_aggregate's stages), and a candidate that lost in one is not simulated in
+        the next (its worst or mean cost is bounded by what it has so far); the step check's
+        half-step simulations run only for the candidates that did not lose at the full step. The
+        PID (its gains run one candidate at a time) is computed exactly."""
         X = np.atleast_2d(X)
         limits = np.broadcast_to(np.asarray(thresholds, dtype=np.float64), (X.shape[0],)).copy()
         raced = np.zeros(X.shape[0], dtype=bool)

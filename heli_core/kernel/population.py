@@ -241,35 +241,40 @@ def _accelerations_lanes(n: int, t: float, eps: np.ndarray, theta: np.ndarray, u
 @njit(cache=True, error_model="numpy", inline="always")
 def _plant_rk4_lanes(n: int, y: np.ndarray, t: float, h: float, u1: np.ndarray, u2: np.ndarray,
                      lp: np.ndarray, opt: np.ndarray, ld: np.ndarray) -> None:
-    """plant_rk4_step for every lane: one loop over the lanes, plant_rk4 inside it."""
+    """plant_rk4_step for every lane: one loop over the lanes, plant_rk4 inside it. The lanes share
+    one scenario (fuzzy_costs_scenarios), so its plant and disturbances are lane 0's, read once."""
     on_angles = opt[OPT_DIST_ANGLE] > 0.5
     eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
+    torque_roll, torque_pitch, torque_yaw = _lane_disturbances(t + 0.5 * h, ld, 0)
+    if on_angles:
+        torque_roll, torque_pitch, torque_yaw = 0.0, 0.0, 0.0
+    plant = _lane_plant(lp, 0)
     for j in range(n):
-        torque_roll, torque_pitch, torque_yaw = _lane_disturbances(t + 0.5 * h, ld, j)
-        if on_angles:
-            torque_roll, torque_pitch, torque_yaw = 0.0, 0.0, 0.0
         eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j] = plant_rk4(
-            eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, u1[j], u2[j], _lane_plant(lp, j),
+            eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, u1[j], u2[j], plant,
             torque_roll, torque_pitch, torque_yaw)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _plant_rk4_lagged_lanes(n: int, y: np.ndarray, forces: np.ndarray, t: float, h: float, u1: np.ndarray,
                             u2: np.ndarray, lp: np.ndarray, opt: np.ndarray, ld: np.ndarray) -> None:
-    """plant_rk4_lagged_step for every lane: the commands are the applied u1, u2's forces."""
+    """plant_rk4_lagged_step for every lane: the commands are the applied u1, u2's forces. The
+    lanes share one scenario, so its plant and disturbances are lane 0's, read once: read per
+    lane, this loop did not vectorize (the rig's population 3.96 ms a simulation, against 2.58)."""
     on_angles = opt[OPT_DIST_ANGLE] > 0.5
     eps, deps, theta, dtheta, psi, dpsi = y[Y_EPS], y[Y_DEPS], y[Y_THETA], y[Y_DTHETA], y[Y_PSI], y[Y_DPSI]
     f_front, f_back = forces[0], forces[1]
     lag_half, lag_full = opt[OPT_LAG_HALF], opt[OPT_LAG_FULL]
+    torque_roll, torque_pitch, torque_yaw = _lane_disturbances(t + 0.5 * h, ld, 0)
+    if on_angles:
+        torque_roll, torque_pitch, torque_yaw = 0.0, 0.0, 0.0
+    plant = _lane_plant(lp, 0)
     for j in range(n):
-        torque_roll, torque_pitch, torque_yaw = _lane_disturbances(t + 0.5 * h, ld, j)
-        if on_angles:
-            torque_roll, torque_pitch, torque_yaw = 0.0, 0.0, 0.0
         c_front = 0.5 * (u1[j] + u2[j])
         c_back = 0.5 * (u1[j] - u2[j])
         (eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], f_front[j], f_back[j]) = plant_rk4_lagged(
             eps[j], deps[j], theta[j], dtheta[j], psi[j], dpsi[j], h, f_front[j], f_back[j], c_front, c_back,
-            lag_half, lag_full, _lane_plant(lp, j), torque_roll, torque_pitch, torque_yaw)
+            lag_half, lag_full, plant, torque_roll, torque_pitch, torque_yaw)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -364,7 +369,7 @@ def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, op
                           dists: np.ndarray, thresholds: np.ndarray, mean: bool, known: np.ndarray,
                           lift: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """closed_loop_cost of every row of X in each of S scenarios (plants (S, PLANT_SIZE), dists
-    (S, 6): dist_start then dist_mag), one lane per (row, scenario), all stepped together on
+    (S, 6): dist_start then dist_mag), one lane per row in the scenario that known leaves to simulate (one a call), stepped together on
     this thread, and exact racing (issue 26) against a threshold per row.
 
     Every RACE_EVERY samples (and when a lane diverges) a row's lower bound of its aggregate
@@ -413,6 +418,10 @@ def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, op
             out[p] = flat_known[p]
             ended[p] = True
     first = pair[0] if n_lanes > 0 else 0
+    for j in range(n_lanes):  # the plant loops read lane 0's plant and disturbances for every lane
+        if pair[j] % n_scen != first % n_scen:
+            raise ValueError("fuzzy_costs_scenarios simulates one scenario a call: known must leave NaN in one "
+                             "column only")
     for j in range(n_lanes, lanes):  # padding: copies of the first lane, their pair the spare one
         pair[j] = pairs
     for j in range(lanes):
@@ -668,19 +677,20 @@ def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarra
     then dist_mag), bit for bit, spread over ``threads`` threads (the caller passes
     numba.get_num_threads()): (costs (n, S), raced (n,), bounds (n,), steps (n, S)) as
     fuzzy_costs_scenarios returns them. The fuzzy controller's continuous RK4 and sampled loops
-    run in blocks of lanes, one lane per (row, scenario) (one block per thread, MIN_BLOCK_ROWS to
-    MAX_LANES lanes a block); anything else, and a batch too small for a block, row by row.
+    run in blocks of lanes of one scenario each (_scenario_blocks: its plant and disturbances then
+    read once per step), spread over the threads; anything else, and a block smaller than
+    MIN_BLOCK_ROWS, row by row.
 
     Python threads, not a numba parfor: the lane and scalar kernels release the GIL (nogil), so
     the blocks run side by side all the same, and the warm-up has no parallel function to
     compile (a parfor here cost 13 s of the one-time compile, and it needed both the scalar and
     the lane trees compiled first, so it could not be compiled beside them).
 
-    ``thresholds`` (n,) or None: a block of lanes may stop a row once its worst (``mean``: mean)
-    cost over the scenarios is known to exceed its threshold (fuzzy_costs_scenarios). ``known``
-    (n, S) or None: costs already simulated (NaN: to simulate), and ``lift`` (3, n) or None, as
-    there. Rows computed one at a
-    time are exact, and count every sample as simulated."""
+    ``thresholds`` (n,) or None: a block may stop a row once its worst (``mean``: mean) cost over
+    the scenarios is known to exceed its threshold (fuzzy_costs_scenarios), the scenarios this
+    call simulates in other blocks counted 0. ``known`` (n, S) or None: costs already simulated
+    (NaN: to simulate), and ``lift`` (3, n) or None, as there. Rows computed one at a time are
+    exact, and count every sample as simulated."""
     X = np.ascontiguousarray(X, dtype=np.float64)
     if X.shape[0] == 0:
         empty = np.zeros((0, plants.shape[0]))
@@ -698,34 +708,55 @@ def population_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarra
     lift = np.ascontiguousarray(lift, dtype=np.float64)
     steps = np.where(todo, int(opt[OPT_N_STEPS]) + 1, 0).astype(np.int64)
     limits = np.full(n, np.inf) if thresholds is None else np.ascontiguousarray(thresholds, dtype=np.float64)
-    pairs = int(todo.sum())
-    if lanes_apply(opt, pairs):
-        per_block = max(1, int(MAX_LANES * n // max(pairs, 1)))  # rows per block at most
-        blocks = max(1, min(max(threads, 1), pairs // MIN_BLOCK_ROWS), (n + per_block - 1) // per_block)
-        blocks = min(blocks, n)
-        spans = [(b * n // blocks, (b + 1) * n // blocks) for b in range(blocks)]
+    jobs = _scenario_blocks(todo, threads)
+    results: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(jobs)
+    starts = [dists[sc, :3].copy() for sc in range(n_scen)]
+    mags = [dists[sc, 3:].copy() for sc in range(n_scen)]
 
-        def run(lo: int, hi: int) -> None:
-            if thresholds is None and n_scen == 1:  # the exact batch's entry point (heli_core.warmup compiles it)
-                costs[lo:hi, 0] = fuzzy_costs_lanes(X[lo:hi], plants[0], eta, opt, dists[0, :3].copy(),
-                                                    dists[0, 3:].copy())
-                return
-            (costs[lo:hi], raced[lo:hi], bounds[lo:hi],
-             steps[lo:hi]) = fuzzy_costs_scenarios(X[lo:hi], plants, eta, opt, dists, limits[lo:hi].copy(), mean,
-                                                   known[lo:hi].copy(), lift[:, lo:hi].copy())
-    else:
-        chunks = max(1, min(threads, n))
-        spans = [(c * n // chunks, (c + 1) * n // chunks) for c in range(chunks)]
-        starts = [dists[s, :3].copy() for s in range(n_scen)]
-        mags = [dists[s, 3:].copy() for s in range(n_scen)]
+    def run(lo: int, hi: int) -> None:
+        for k in range(lo, hi):
+            sc, rows = jobs[k]
+            if not lanes_apply(opt, rows.size):
+                results[k] = (np.array([closed_loop_cost(X[i], plants[sc], eta, opt, starts[sc], mags[sc])
+                                        for i in rows]), np.zeros(rows.size, dtype=bool), np.zeros(rows.size), None)
+            elif thresholds is None and n_scen == 1:  # the exact batch's entry point (heli_core.warmup compiles it)
+                results[k] = (fuzzy_costs_lanes(X[rows], plants[0], eta, opt, starts[0], mags[0]),
+                              np.zeros(rows.size, dtype=bool), np.zeros(rows.size), None)
+            else:  # this scenario's lanes only: the others this call does count 0, known ones as known
+                block = np.where(np.isnan(known[rows]), 0.0, known[rows])
+                block[:, sc] = np.nan
+                out, lost, bound, done = fuzzy_costs_scenarios(X[rows], plants, eta, opt, dists, limits[rows].copy(),
+                                                               mean, block, lift[:, rows].copy())
+                results[k] = (out[:, sc].copy(), lost, bound, done[:, sc].copy())
 
-        def run(lo: int, hi: int) -> None:
-            for i in range(lo, hi):
-                for sc in range(n_scen):
-                    costs[i, sc] = (closed_loop_cost(X[i], plants[sc], eta, opt, starts[sc], mags[sc])
-                                    if todo[i, sc] else known[i, sc])
-    _spread(run, spans, threads)
+    _spread(run, [(k, k + 1) for k in range(len(jobs))], threads)
+    for (sc, rows), (out, lost, bound, done) in zip(jobs, results):
+        costs[rows, sc] = out
+        bounds[rows] = np.where(lost, np.maximum(bounds[rows], bound), bounds[rows])
+        raced[rows] |= lost
+        if done is not None:
+            steps[rows, sc] = done
     return costs, raced, bounds, steps
+
+
+def _scenario_blocks(todo: np.ndarray, threads: int) -> list[tuple[int, np.ndarray]]:
+    """The batch's blocks: (scenario, rows) with one scenario each (the lanes of a block share a
+    plant and disturbances, so the plant loops read them once: _plant_rk4_lagged_lanes), at most
+    MAX_LANES rows, and the largest split in two while there are fewer blocks than threads and it
+    has 2 MIN_BLOCK_ROWS rows or more."""
+    blocks: list[tuple[int, np.ndarray]] = []
+    for sc in range(todo.shape[1]):
+        rows = np.flatnonzero(todo[:, sc])
+        parts = (rows.size + MAX_LANES - 1) // MAX_LANES
+        blocks += [(sc, rows[c * rows.size // parts:(c + 1) * rows.size // parts]) for c in range(parts)]
+    while len(blocks) < threads:
+        largest = max(range(len(blocks)), key=lambda k: blocks[k][1].size, default=None)
+        if largest is None or blocks[largest][1].size < 2 * MIN_BLOCK_ROWS:
+            break
+        sc, rows = blocks.pop(largest)
+        half = rows.size // 2
+        blocks[largest:largest] = [(sc, rows[:half]), (sc, rows[half:])]
+    return blocks
 
 
 def _spread(run: Callable[[int, int], None], spans: list[tuple[int, int]], threads: int) -> None:

@@ -76,8 +76,8 @@ def test_the_problem_races_every_scenario_at_once_and_decides_as_the_exact_cost(
 
 
 def test_the_scenario_lanes_are_the_scenarios_one_by_one():
-    """One lane per (candidate, scenario), side by side: each lane's cost is bit for bit that
-    scenario's own batch; a raced row's bound is above its threshold and at most its exact worst."""
+    """Every scenario of a batch in blocks side by side: each cost is bit for bit that scenario's
+    own batch; a raced row's bound is above its threshold and at most its exact worst."""
     options = options_for_profile("rig", SHORT)
     packs = [pack(name, options) for name in profile_scenarios("rig")]
     X = _population(20, "rig_mpso", seed=4)
@@ -95,7 +95,7 @@ def test_the_scenario_lanes_are_the_scenarios_one_by_one():
     assert raced.any() and np.array_equal(raced, worst > thresholds)
     assert np.all(bounds[raced] > thresholds[raced]) and np.all(bounds[raced] <= worst[raced])
     assert np.array_equal(costs[~raced], one_by_one[~raced])
-    assert np.all(steps[raced] < int(packs[0].opt[K.OPT_N_STEPS]) + 1)  # all its scenarios stopped
+    assert np.all((steps[raced] < int(packs[0].opt[K.OPT_N_STEPS]) + 1).any(axis=1))  # it stopped somewhere
 
 
 def test_the_pid_is_not_raced():
