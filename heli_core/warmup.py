@@ -83,14 +83,22 @@ def run_case(case: WarmupCase) -> None:
 
 
 def run_lanes_part() -> None:
-    """The population's lanes (fuzzy_costs_lanes): what the batch runs for the fuzzy controller."""
+    """The population's lanes: fuzzy_costs_lanes (the exact batch of one scenario) and
+    fuzzy_costs_scenarios as population_costs_scenarios calls it (the robust cost and racing), so
+    that no worker compiles either at its first job."""
     from .decision import get_preset
-    from .kernel.population import fuzzy_costs_lanes
+    from .kernel.population import fuzzy_costs_lanes, fuzzy_costs_scenarios
     from .simulate import pack
 
     packed = pack("nominal", ModelOptions.from_dict(SHORT_RUN))
     x = get_preset(FUZZY_PRESET)
-    fuzzy_costs_lanes(np.stack([x, x]), packed.plant, packed.eta, packed.opt, packed.dist_start, packed.dist_mag)
+    X = np.stack([x, x])
+    fuzzy_costs_lanes(X, packed.plant, packed.eta, packed.opt, packed.dist_start, packed.dist_mag)
+    plants = np.ascontiguousarray(packed.plant.reshape(1, -1))
+    dists = np.ascontiguousarray(np.concatenate((packed.dist_start, packed.dist_mag)).reshape(1, -1))
+    lift = np.vstack([np.zeros(2), np.full(2, np.inf), np.zeros(2)])
+    fuzzy_costs_scenarios(X, plants, packed.eta, packed.opt, dists, np.full(2, np.inf), False,
+                          np.full((2, 1), np.nan), lift)
 
 
 def kernel_dispatchers() -> dict[str, Any]:
