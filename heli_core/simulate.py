@@ -309,14 +309,6 @@ def batch_cost(X: np.ndarray, scenario: str | Scenario = "nominal", options: Mod
                             numba.get_num_threads())
 
 
-def batch_cost_raced(X: np.ndarray, thresholds: np.ndarray, packed: PackedProblem) -> tuple[np.ndarray, np.ndarray]:
-    """batch_cost with a threshold per row (exact racing, kernel.population_costs_raced):
-    (costs, raced); a raced row's cost is a lower bound above its threshold, the others exact."""
-    X = np.ascontiguousarray(np.atleast_2d(X), dtype=np.float64)
-    return K.population_costs_raced(X, packed.plant, packed.eta, packed.opt, packed.dist_start, packed.dist_mag,
-                                    numba.get_num_threads(), np.asarray(thresholds, dtype=np.float64))
-
-
 @dataclass(frozen=True)
 class ScenarioCosts:
     """batch_cost_scenarios's answer: each row's cost in each scenario, and what racing did."""
@@ -346,5 +338,5 @@ def batch_cost_scenarios(X: np.ndarray, packs: list[PackedProblem], thresholds: 
                                                        numba.get_num_threads(), limits, mean, known, lift))
 
 
-__all__ = ["simulate", "cost", "batch_cost", "batch_cost_raced", "batch_cost_scenarios", "ScenarioCosts", "SimulationResult", "pack", "PackedProblem",
+__all__ = ["simulate", "cost", "batch_cost", "batch_cost_scenarios", "ScenarioCosts", "SimulationResult", "pack", "PackedProblem",
            "PARAM_NAMES", "CONTROLLERS", "PID_PRESET_NAME"]
