@@ -201,6 +201,9 @@ def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
     rob.add_argument("--json", help="write every draw and the summary to this JSON file; its folder must exist")
     rob.add_argument("--quiet", action="store_true", help="no progress bar")
     rob.set_defaults(func=cmd_robustness)
+    from .export import add_export_command
+
+    add_export_command(subparsers)
     try:
         from ..campaign.cli import add_campaign_command
     except ImportError:  # campaign package not installed in this checkout
