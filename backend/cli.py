@@ -60,12 +60,37 @@ def cmd_db(args: argparse.Namespace) -> int:
     return 0
 
 
+def export_from_database(job_id: int, args: argparse.Namespace):
+    """`helitune export --job N`: the job's best controller, read from the service's SQLite file
+    (--database, else HELITUNE_DATABASE or the default), the refusals those of the API's."""
+    from .core.config import Settings
+    from .db import Database
+    from .export import export_job
+    from .jobs import JobConflict
+    from .schemas import JobPublic
+
+    path = Path(args.database) if args.database else Settings().database
+    if not path.exists():
+        raise ValueError(f"database: no such file {path} (HELITUNE_DATABASE or --database)")
+    db = Database(path)
+    try:
+        row = db.get_job(job_id)
+    finally:
+        db.close()
+    if row is None:
+        raise ValueError(f"job: job {job_id} not found in {path}")
+    try:
+        return export_job(JobPublic.from_row(row), args.replay_seconds)
+    except JobConflict as exc:
+        raise ValueError(f"job: {exc}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="helitune", description="HeliTune: tune a 3-DOF helicopter's "
                                                                   "fuzzy controller with metaheuristics.")
     add_version_flag(parser)
     sub = parser.add_subparsers(dest="command", required=True)
-    add_core_commands(sub)
+    add_core_commands(sub, job_exporter=export_from_database)
     serve = sub.add_parser("serve", help="run the service and the dashboard (settings: HELITUNE_* variables)")
     serve.add_argument("--host", help="interface to bind (HELITUNE_HOST, default 127.0.0.1)")
     serve.add_argument("--port", type=int, help="port (HELITUNE_PORT, default 8000)")

@@ -23,7 +23,7 @@ from .api import fairness, security
 from .api.compression import PLOTLY_CACHE_CONTROL, StaticCompression
 from .api.contract import contract_openapi
 from .api.errors import MALFORMED, api_fallback
-from .api.routes import campaigns, catalogue, jobs, simulate as simulate_routes, streams, viewer as viewer_routes, viewer_proxy
+from .api.routes import campaigns, catalogue, export, jobs, simulate as simulate_routes, streams, viewer as viewer_routes, viewer_proxy
 from .core.config import Settings
 from .campaigns import CampaignManager
 from .jobs import JobManager
@@ -91,7 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for public in (security.router, catalogue.router, jobs.service_router, streams.router, campaigns.ws_router,
                    viewer_proxy.router):
         app.include_router(public)  # (the websockets check the token and Origin themselves)
-    for guarded in (simulate_routes.router, jobs.router, campaigns.router, viewer_routes.router):
+    for guarded in (simulate_routes.router, jobs.router, export.router, campaigns.router, viewer_routes.router):
         app.include_router(guarded, dependencies=[security.Authorized], responses=security.UNAUTHORIZED | MALFORMED)
 
     app.openapi = lambda: contract_openapi(app, settings)  # type: ignore[method-assign]

@@ -1,8 +1,9 @@
 // A job's analysis views, as Optuna Dashboard offers for a study: every evaluated candidate
 // (GET /api/jobs/{id}/evaluations) as a parallel-coordinates plot of the 25 parameters coloured
 // by cost, a slice plot (cost against one parameter), the parameter importance the service
-// computes (GET /api/jobs/{id}/importance), and CSV/JSON exports. Shown for #/jobs/N.
-import { api } from "./api.js";
+// computes (GET /api/jobs/{id}/importance), CSV/JSON exports, and the job's best controller as C
+// sources (GET /api/jobs/{id}/export, a zip). Shown for #/jobs/N.
+import { api, downloadFile } from "./api.js";
 import { bus, catalog, jobs } from "./store.js";
 import { h, $, fmt } from "./util.js";
 import { themed, axisColors, observeChart, PLOT_CONFIG } from "./plots.js";
@@ -18,6 +19,13 @@ export class AnalysisView {
 
   init() {
     bus.on("job-shown", (id) => this.show(id));
+    bus.on("jobs", () => this.renderExport());
+    // Export controller (C): a completed job's best parameters as a zip of C sources
+    this.exportButton = h("button", { type: "button", id: "analysis-export-c", class: "small" }, "Export controller (C)");
+    this.exportButton.addEventListener("click", () => this.exportController());
+    $("#analysis-close").before(this.exportButton);
+    this.exportError = h("div", { id: "analysis-export-error", class: "form-errors", role: "alert", hidden: true });
+    $("#analysis-status").before(this.exportError);
     bus.on("theme", () => { if (this.data) this.draw(); });
     $("#analysis-slice-param").addEventListener("change", () => this.drawSlice());
     $("#analysis-close").addEventListener("click", () => { location.hash = "#/optimize"; });
@@ -29,9 +37,49 @@ export class AnalysisView {
     this.jobId = null;
   }
 
+  /** The export button: enabled for a completed job with best parameters, else disabled saying why. */
+  renderExport() {
+    const button = this.exportButton;
+    if (!button || this.exporting) return;
+    const job = this.jobId === null ? null : jobs.get(this.jobId);
+    const why = !job ? "the job is not loaded yet"
+      : job.status === "queued" || job.status === "running" ? `job #${job.id} is ${job.status}: it must finish first`
+        : job.status !== "completed" ? `job #${job.id} is ${job.status}: only a completed job's best is exported`
+          : !job.best_params ? `job #${job.id} has no best parameters` : null;
+    button.disabled = Boolean(why);
+    button.title = why ? `Nothing to export: ${why}.`
+      : `Download job #${job.id}'s best controller as C sources (zip), with the job's profile and options`;
+  }
+
+  async exportController() {
+    const id = this.jobId;
+    if (id === null) return;
+    const button = this.exportButton;
+    const status = $("#analysis-status");
+    this.exportError.hidden = true;
+    this.exportError.replaceChildren();
+    this.exporting = true;
+    button.disabled = true;
+    status.textContent = `Exporting job #${id}'s controller…`;
+    try {
+      const name = await downloadFile(`api/jobs/${id}/export`, `helitune_job_${id}.zip`);
+      status.textContent = `Saved ${name}: job #${id}'s best controller as C sources.`;
+    } catch (err) {
+      status.textContent = "";
+      this.exportError.replaceChildren(h("p", {}, `Export of job #${id} failed: ${err.message}`));
+      this.exportError.hidden = false;
+    } finally {
+      this.exporting = false;
+      this.renderExport();
+    }
+  }
+
   async show(id) {
     this.jobId = id;
     this.card.hidden = false;
+    this.exportError.hidden = true;
+    this.exportError.replaceChildren();
+    this.renderExport();
     $("#analysis-title").textContent = `Job #${id}: every evaluated candidate`;
     const base = `api/jobs/${id}`;
     $("#analysis-exports").replaceChildren(

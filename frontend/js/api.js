@@ -58,6 +58,41 @@ export async function request(method, path, body, { signal } = {}) {
   return data;
 }
 
+/**
+ * GET a file the API sends as an attachment (a zip, say) and save it: fetch + Blob, so a refusal
+ * comes back as an ApiError (the page shows it) instead of a saved error body, and the save goes
+ * through a blob: URL, which the dashboard's Content-Security-Policy allows. Resolves to the file
+ * name (the response's Content-Disposition, else `fallbackName`).
+ */
+export async function downloadFile(path, fallbackName = "download") {
+  let response;
+  try {
+    response = await fetch(path);
+  } catch {
+    throw new ApiError(0, "Cannot reach the server. Is the HeliTune service running?");
+  }
+  if (!response.ok) {
+    const text = await response.text();
+    let data = null;
+    try { data = text ? JSON.parse(text) : null; } catch { data = text; }
+    const { message, fields } = parseErrorBody(response.status, data);
+    const prefix = response.status === 429 || response.status === 503 ? "Server busy: " : "";
+    throw new ApiError(response.status, prefix + message, fields);
+  }
+  const disposition = response.headers.get("content-disposition") || "";
+  const name = (/filename="?([^";]+)"?/i.exec(disposition) || [])[1] || fallbackName;
+  const url = URL.createObjectURL(await response.blob());
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = name;
+  a.hidden = true;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10000);
+  return name;
+}
+
 export const api = {
   get: (path, opts) => request("GET", path, undefined, opts),
   post: (path, body, opts) => request("POST", path, body, opts),

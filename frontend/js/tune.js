@@ -1,7 +1,7 @@
 // Tune tab: the 25 parameters as sliders + number boxes, debounced re-simulation, the
 // Figs. 4-7 layout (outputs vs references, tracking errors, control signals) and the rotor
 // thrusts (demanded and applied, the profile's limits), under a model profile.
-import { api, ApiError } from "./api.js";
+import { api, ApiError, downloadFile } from "./api.js";
 import { bus, catalog, jobs, sortedJobs, jobTitle, profileByName, pidPresetFor, rigRotors } from "./store.js";
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
 import { h, $, fmt, debounce, download, median, icon, ACTIVE_STATUSES } from "./util.js";
@@ -71,12 +71,20 @@ window.__heliTiming = timing;
 
 const ROBUSTNESS_DRAWS = 50; // a sweep from the Tune tab: a few seconds on the rig profile
 
+/** Whether the sliders hold exactly `values` (a preset's or a job's parameters). */
+function sameParams(current, values) {
+  const names = Object.keys(values || {});
+  return names.length > 0 && names.every((name) => Number(current[name]) === Number(values[name]));
+}
+
 export class TuneTab {
   constructor() {
     this.params = {};
     this.rows = new Map(); // name -> {slider, number, err, spec}
     this.badInputs = new Set(); // parameters whose box holds no number (nothing simulated for them)
     this.loadedJob = null;
+    this.loadedJobInfo = null; // the loaded job as fetched, until the jobs store knows it
+    this.loadedPreset = null; // the name of the preset last loaded
     this.source = "";
     this.shown = false;
     this.compareB = null; // {label, body}
@@ -117,13 +125,14 @@ export class TuneTab {
     });
     $("#t-file").addEventListener("change", (e) => this.loadFile(e.target));
     $("#t-save").addEventListener("click", () => this.save());
+    this.buildExport();
     $("#t-scenario").addEventListener("change", () => { this.describeScenario(); this.contextChanged(); });
     $("#t-robustness").addEventListener("click", () => this.sweep());
     $("#t-pid").addEventListener("change", () => this.change());
     $("#t-compare").addEventListener("change", () => this.compareChanged());
     $("#t-snapshot").addEventListener("click", () => this.pin());
     $("#t-3d").addEventListener("click", () => this.showIn3D());
-    bus.on("jobs", () => this.renderJobChoices());
+    bus.on("jobs", () => { this.renderJobChoices(); this.renderExport(); });
     bus.on("theme", () => { if (this.results) this.draw(); });
     observeChart(this.plot);
     observeChart(this.rotorPlot);
@@ -192,6 +201,7 @@ export class TuneTab {
     if (preset.profile && preset.profile !== $("#t-profile").value) this.setProfile(preset.profile);
     $("#t-preset").value = preset.name;
     this.loadedJob = null;
+    this.loadedPreset = preset.name;
     this.setParams(preset.params, `preset ${preset.label}`);
   }
 
@@ -373,6 +383,8 @@ export class TuneTab {
     // the label names the source only: the current RMSE is in the table beside it
     this.setParams(job.best_params, `job #${id}'s best`);
     this.loadedJob = id;
+    this.loadedJobInfo = job;
+    this.loadedPreset = null;
     $("#t-source").textContent = `Loaded: job #${id}'s best (the job's own RMSE ${fmt(job.best_cost)} rad).`;
     $("#t-job").value = String(id);
     const known = (name) => catalog.scenarios.some((s) => s.name === name);
@@ -455,6 +467,81 @@ export class TuneTab {
     this.change();
   }
 
+  // ------------------------------------------------------------ export (C sources)
+  // "Export controller (C)": the service exports only what it can name, a published preset
+  // (GET api/presets/{name}/export) or a job's best (GET api/jobs/{id}/export), while the sliders
+  // are free-form. A user who clicks it expects the controller on screen, so it exports the loaded
+  // preset or job only while the sliders hold exactly its parameters; once a slider is edited (or
+  // parameters come from a JSON file that matches neither) the button is disabled and its title
+  // says why, rather than exporting something other than what is shown. A preset goes out under
+  // the profile chosen here (the service refuses, 422, a profile the preset was not tuned on, and
+  // the error box says so) with that profile's own option values: edits in the model-options form
+  // are not part of a preset's export, and the title says that too. A job goes out with its own
+  // profile and options, as it ran.
+  buildExport() {
+    const button = h("button", { type: "button", id: "t-export", "aria-describedby": "t-export-note" },
+      "Export controller (C)");
+    const note = h("span", { id: "t-export-note", class: "muted small", role: "status", "aria-live": "polite",
+                             style: "flex: 1; min-width: 0; overflow-wrap: anywhere" });
+    button.addEventListener("click", () => this.exportController());
+    $("#t-source").before(h("div", { class: "field inline", id: "t-export-row", style: "flex-wrap: wrap" }, button, note));
+    this.renderExport();
+  }
+
+  /** What the export button would download now: {path, what} or {why} (disabled). */
+  exportTarget() {
+    if (this.badInputs.size) return { why: "a parameter box holds no number" };
+    if (this.loadedJob) {
+      const job = jobs.get(this.loadedJob) ?? this.loadedJobInfo;
+      if (job?.best_params && sameParams(this.params, job.best_params)) {
+        if (job.status !== "completed") {
+          return { why: `job #${job.id} is ${job.status}: only a completed job's best is exported` };
+        }
+        return { path: `api/jobs/${job.id}/export`, what: `job #${job.id}'s best`,
+                 title: `Download job #${job.id}'s best controller as C sources (zip), with the job's own profile and options` };
+      }
+    }
+    const preset = catalog.presets.fuzzy.find((p) => p.name === this.loadedPreset);
+    if (preset && sameParams(this.params, preset.params)) {
+      const profile = $("#t-profile").value;
+      return { path: `api/presets/${encodeURIComponent(preset.name)}/export?profile=${encodeURIComponent(profile)}`,
+               what: `preset ${preset.label}`,
+               title: `Download preset ${preset.label} as C sources (zip), under the ${profile} profile's own options ` +
+                 "(edits in the model options are not exported; a profile the preset was not tuned on is refused)" };
+    }
+    return { why: "the sliders no longer match a preset or a job's best: load one to export it" };
+  }
+
+  renderExport() {
+    const button = $("#t-export");
+    if (!button || this.exporting) return;
+    const target = this.exportTarget();
+    button.disabled = !target.path;
+    button.title = target.path ? target.title : `Nothing to export: ${target.why}.`;
+    button.dataset.target = target.path || "";
+  }
+
+  async exportController() {
+    const target = this.exportTarget();
+    if (!target.path) return;
+    const button = $("#t-export");
+    const note = $("#t-export-note");
+    this.clearErrors("export");
+    this.exporting = true;
+    button.disabled = true;
+    note.textContent = `Exporting ${target.what}…`;
+    try {
+      const name = await downloadFile(target.path, "helitune_controller.zip");
+      note.textContent = `Saved ${name} (${target.what}).`;
+    } catch (err) {
+      note.textContent = "";
+      this.showErrors([`Export of ${target.what} failed: ${err.message}`], "export");
+    } finally {
+      this.exporting = false;
+      this.renderExport();
+    }
+  }
+
   // ------------------------------------------------------------ robustness
   /** The current parameters on ROBUSTNESS_DRAWS seeded draws of the rig's uncertain parts
    * (POST /api/robustness): how many stay bounded, the RMSE quantiles, each draw against its lag. */
@@ -495,6 +582,7 @@ export class TuneTab {
     this.moving = moving && (this.moving ?? true);
     if (this.pendingChangeAt === null) this.pendingChangeAt = performance.now();
     this.latestChangeAt = performance.now();
+    this.renderExport();
     if (!this.shown) return;
     this.simulateSoon();
   }

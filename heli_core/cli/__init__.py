@@ -160,8 +160,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
-    """Register `simulate` and `campaign` (each sets func=callable(args) -> int)."""
+def add_core_commands(subparsers: argparse._SubParsersAction, job_exporter: Any = None) -> None:
+    """Register `simulate`, `robustness`, `export` and `campaign` (each sets func=callable(args) -> int);
+    ``job_exporter``: what `export --job N` calls (the service's database, backend/cli.py)."""
     sim = subparsers.add_parser("simulate", help="simulate one controller and print RMSE and IACS",
                                 description="Simulate one controller on one scenario (T = 20 s, RK4 at dt = 1 ms "
                                             "unless --option says otherwise) and print RMSE and IACS.")
@@ -203,7 +204,10 @@ def add_core_commands(subparsers: argparse._SubParsersAction) -> None:
     rob.set_defaults(func=cmd_robustness)
     from .export import add_export_command
 
-    add_export_command(subparsers)
+    export = add_export_command(subparsers, job_exporter)
+    if job_exporter is not None:
+        export.add_argument("--database", help="with --job: the service's SQLite file (HELITUNE_DATABASE, default "
+                                               "data/helitune.sqlite3)")
     try:
         from ..campaign.cli import add_campaign_command
     except ImportError:  # campaign package not installed in this checkout

@@ -106,8 +106,24 @@ def filter_body(context, body) -> bool:
     return keeps_the_schema_only_rules(body)
 
 
+def breaks_export_profile_rule(case) -> bool:
+    """GET /api/presets/{name}/export?profile= names a profile other than the preset's own (the
+    preset was not tuned on it): a rule between the path and the query that no schema states."""
+    from heli_core.decision import PRESETS
+    from heli_core.pid import PID_PRESETS
+
+    path_parameters, query = getattr(case, "path_parameters", None) or {}, getattr(case, "query", None) or {}
+    if not str(getattr(case, "path", "")).endswith("/export") or "profile" not in query:
+        return False
+    record = PRESETS.get(path_parameters.get("name")) or PID_PRESETS.get(path_parameters.get("name"))
+    return record is not None and query["profile"] != record["profile"]
+
+
 @schemathesis.hook
 def filter_failure(context, failure, case, response) -> bool:
     """The coverage phase builds bodies without filter_body: drop only a refusal (422) of a body
-    that breaks one of those rules; every other failure stands."""
+    that breaks one of those rules (or of an export asked under another profile than its preset's);
+    every other failure stands."""
+    if response.status_code == 422 and breaks_export_profile_rule(case):
+        return False
     return response.status_code != 422 or keeps_the_schema_only_rules(case.body)
