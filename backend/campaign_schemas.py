@@ -69,7 +69,8 @@ class CampaignEstimate(BaseModel):
     seconds: float = Field(description="[s] the estimated wall time")
     runs: int
     evaluations: int = Field(description="simulations of every run, counted by stepping each solver")
-    seconds_per_evaluation: float = Field(description="[s] wall, numba over every core, measured now")
+    seconds_per_evaluation: float = Field(description="[s] wall, on one worker's numba threads (`threads`), "
+                                                      "measured now")
     race_factor: float = Field(description="a raced simulation's share of an exact one's time, measured in the "
                                            "same probe (1: no run races)")
     raced_runs: int = Field(description="runs of a race-safe algorithm with racing on")
@@ -79,6 +80,7 @@ class CampaignEstimate(BaseModel):
     probe_seconds: float
     probe_evaluations: int
     warm_up_seconds: float
+    threads: int = Field(description="numba threads one worker has (cores // workers): the probe ran on as many")
     text: str = Field(description="the estimate in words, with what it rests on")
 
 

@@ -19,9 +19,12 @@ The model, stated in ``describe()`` and docs/BENCHMARKS.md ("Campaign estimate")
 - racing (issue 26): a race-safe algorithm's simulations cost ``race_factor`` of an exact one's,
   measured in the same probe: a second set of candidates raced against thresholds at the
   RACE_PROBE_QUANTILE of the first set's exact costs, so that as many candidates lose as do in
-  a long run (bench/bench_racing.py, docs/BENCHMARKS.md "Exact racing");
-- workers share the cores: each gets ``cores // workers`` numba threads (as the executors
-  give), so a worker runs at that share of the probe's throughput;
+  a long run (bench/bench_racing.py, docs/BENCHMARKS.md "Exact racing"). Its candidates are the
+  first set's neighbours, so they lose later than a search's losers do: an upper bound;
+- workers share the cores: each gets ``cores // workers`` numba threads (as the executors give),
+  and the probe runs on that many threads, so it measures what one worker does (a second thread
+  on one population gains less than a second worker does, and racing's one-scenario stages leave
+  a second thread idle); with more workers than cores a worker runs at cores / workers of that;
 - a run resuming from a checkpoint counts only the iterations it has left;
 - runs are handed to the first free worker in the campaign's order, as the executor does;
 - each worker first loads the kernels, as long as the probe's own warm-up took (process start
@@ -41,7 +44,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..decision import DEFAULT_PRESET, PRESETS
-from ..task_pools import available_cores
+from ..task_pools import available_cores, cap_numba_threads
 from ..optimize import SOLVERS, create_solver
 from .config import CampaignConfig
 
@@ -58,7 +61,7 @@ class CampaignEstimate:
     seconds: float
     runs: int
     evaluations: int
-    seconds_per_evaluation: float  # wall, numba over every core of one process
+    seconds_per_evaluation: float  # wall, on one worker's numba threads (``threads``)
     race_factor: float  # a raced simulation's share of an exact one's time (1: no run races)
     raced_runs: int  # runs of a race-safe algorithm with racing on
     optimizer_seconds: float  # the solvers' own work, summed over the runs
@@ -67,6 +70,7 @@ class CampaignEstimate:
     probe_seconds: float
     probe_evaluations: int
     warm_up_seconds: float  # the kernels' loading in a worker, once (in parallel); process start not counted
+    threads: int = 1  # numba threads a worker has (cores // workers), the probe's too
 
     def to_dict(self) -> dict[str, Any]:
         return {**asdict(self), "text": self.describe()}
@@ -75,8 +79,8 @@ class CampaignEstimate:
         racing = (f", {self.raced_runs} of them racing at {self.race_factor:.2f} of that time"
                   if self.raced_runs else "")
         return (f"about {format_duration(self.seconds)} (an estimate: {self.runs} run(s), "
-                f"{self.evaluations:,} simulations at {1e3 * self.seconds_per_evaluation:.1f} ms each over "
-                f"{self.cores} core(s) as measured just now in a {self.probe_seconds:.1f} s probe of this "
+                f"{self.evaluations:,} simulations at {1e3 * self.seconds_per_evaluation:.1f} ms each on "
+                f"{self.threads} thread(s) of {self.cores} core(s) as measured just now in a {self.probe_seconds:.1f} s probe of this "
                 f"campaign's cost{racing}, on {self.workers} worker(s); the machine's load may change it)")
 
 
@@ -134,11 +138,27 @@ class Probe:
     seconds: float
     warm_up_seconds: float  # loading the kernels in a process (each worker pays it once)
     race_factor: float = 1.0  # a raced evaluation's time over an exact one's (1.0: not probed)
+    threads: int = 1  # numba's threads while it ran
 
 
-def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS, racing: bool = False) -> Probe:
+def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS, racing: bool = False,
+                  threads: int | None = None) -> Probe:
     """Time batches of the campaign's cost, at least one and for at least `probe_seconds`; with
-    ``racing``, as long again racing a second set of candidates (race_factor)."""
+    ``racing``, as long again racing a second set of candidates (race_factor). ``threads``: numba's
+    threads during the probe (a worker's share; default: as this process has them)."""
+    if threads is None:
+        return _probe(config, probe_seconds, racing)
+    import numba
+
+    before = numba.get_num_threads()
+    cap_numba_threads(threads)
+    try:
+        return _probe(config, probe_seconds, racing)
+    finally:
+        numba.set_num_threads(before)
+
+
+def _probe(config: CampaignConfig, probe_seconds: float, racing: bool) -> Probe:
     problem = config.problem()
     X = probe_candidates(config, config.population)
     started = time.perf_counter()
@@ -163,7 +183,9 @@ def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS, 
             if spent >= probe_seconds:
                 break
         factor = (spent / raced) / (elapsed / done)
-    return Probe(elapsed / done, done, elapsed, warm_up, factor)
+    import numba
+
+    return Probe(elapsed / done, done, elapsed, warm_up, factor, numba.get_num_threads())
 
 
 def schedule_seconds(durations: Sequence[float], workers: int) -> float:
@@ -191,8 +213,9 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
         raise ValueError(f"workers: must be at least 1, got {workers}")
     per_run = {alg: evaluations_per_run(config, alg) for alg in dict.fromkeys(a for a, _ in runs)}
     races = {alg: config.racing and SOLVERS[alg].race_safe for alg in per_run}
-    probe = probe_problem(config, probe_seconds, racing=any(races.values()))
-    share = min(max(1, cores // workers) / cores, 1.0 / workers)  # a worker's share of the probe's throughput
+    threads = max(1, cores // workers)  # a worker's numba threads, as the executors give them
+    probe = probe_problem(config, probe_seconds, racing=any(races.values()), threads=threads)
+    share = min(1.0, cores / workers)  # more workers than cores: each runs on a slice of one
     evaluations = [per_run[alg][0] * f for (alg, _), f in zip(runs, left)]
     optimizer = [per_run[alg][1] * f for (alg, _), f in zip(runs, left)]
     factors = [probe.race_factor if races[alg] else 1.0 for alg, _ in runs]
@@ -202,7 +225,8 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
         evaluations=int(round(sum(evaluations))), seconds_per_evaluation=probe.seconds_per_evaluation,
         race_factor=probe.race_factor, raced_runs=sum(races[alg] for alg, _ in runs),
         optimizer_seconds=sum(optimizer), workers=workers, cores=cores,
-        probe_seconds=probe.seconds, probe_evaluations=probe.evaluations, warm_up_seconds=probe.warm_up_seconds)
+        probe_seconds=probe.seconds, probe_evaluations=probe.evaluations, warm_up_seconds=probe.warm_up_seconds,
+        threads=probe.threads)
 
 
 __all__ = ["CampaignEstimate", "Probe", "estimate_campaign", "probe_problem", "format_duration",

@@ -185,3 +185,21 @@ def test_a_campaign_without_racing_is_estimated_without_it():
                             options={"t_final": 1.0}, racing=False)
     estimate = estimate_campaign(config, workers=1, probe_seconds=0)
     assert estimate.raced_runs == 0 and estimate.race_factor == 1.0
+
+
+def test_the_probe_runs_on_one_workers_threads_and_gives_them_back():
+    """The probe measures what one worker does: it runs on cores // workers numba threads (a second
+    thread on one population gains less than a second worker does), and the process's own thread
+    count is back afterwards."""
+    import numba
+
+    from heli_core.task_pools import available_cores
+
+    config = CampaignConfig(runs=2, iterations=3, population=6, algorithms=("pso",), options={"t_final": 0.3})
+    before = numba.get_num_threads()
+    cores = min(available_cores(), numba.config.NUMBA_NUM_THREADS)
+    lone = estimate_campaign(config, workers=1, probe_seconds=0)
+    assert lone.threads == cores
+    shared = estimate_campaign(config, workers=max(2, cores), probe_seconds=0)
+    assert shared.threads == 1 and "on 1 thread(s)" in shared.describe()
+    assert numba.get_num_threads() == before
