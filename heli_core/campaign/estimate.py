@@ -17,10 +17,9 @@ The model, stated in ``describe()`` and docs/BENCHMARKS.md ("Campaign estimate")
   preset jittered inside the search bounds, so they run their whole simulated time: an
   upper bound for early iterations, where diverging candidates end early;
 - racing (issue 26): a race-safe algorithm's simulations cost ``race_factor`` of an exact one's,
-  measured in the same probe: a second set of candidates raced against thresholds at the
-  RACE_PROBE_QUANTILE of the first set's exact costs, so that as many candidates lose as do in
-  a long run (bench/bench_racing.py, docs/BENCHMARKS.md "Exact racing"). Its candidates are the
-  first set's neighbours, so they lose later than a search's losers do: an upper bound;
+  measured in the same probe: candidates spread as a search's are (RACE_PROBE_SPREAD), timed
+  exact and raced against the RACE_PROBE_QUANTILE of their own exact costs, so that as many lose
+  as do in a long run (bench/bench_racing.py, docs/BENCHMARKS.md "Exact racing");
 - workers share the cores: each gets ``cores // workers`` numba threads (as the executors give),
   and the probe runs on that many threads, so it measures what one worker does (a second thread
   on one population gains less than a second worker does, and racing's one-scenario stages leave
@@ -52,6 +51,7 @@ CONFIRM_ABOVE_SECONDS = 600.0  # the CLI asks (or says) before a campaign estima
 PROBE_SECONDS = 2.0  # default length of the timed probe
 COUNT_ITERATIONS = 1000  # iterations stepped on the free objective (more are extrapolated)
 RACE_PROBE_QUANTILE = 0.15  # thresholds of the racing probe: 15 % of its candidates win, as in a long run
+RACE_PROBE_SPREAD = 0.2  # the racing probe's candidates: the preset jittered by 20 % of the range (a search's spread)
 
 
 @dataclass(frozen=True)
@@ -118,14 +118,14 @@ def evaluations_per_run(config: CampaignConfig, algorithm: str) -> tuple[int, fl
     return int(round(total)), per_iteration_seconds * config.iterations
 
 
-def probe_candidates(config: CampaignConfig, n: int, seed: int = 0) -> np.ndarray:
-    """n candidates that simulate their whole time: the profile's preset (or the default one),
-    jittered by 2 % of the search range, inside the bounds."""
+def probe_candidates(config: CampaignConfig, n: int, seed: int = 0, spread: float = 0.02) -> np.ndarray:
+    """n candidates around the profile's preset (or the default one), jittered by ``spread`` of the
+    search range, inside the bounds: at 2 % they simulate their whole time."""
     name = next((p for p, r in PRESETS.items() if r["profile"] == config.profile), DEFAULT_PRESET)
     bounds = config.problem().bounds_for(config.algorithms[0])
     centre = np.clip(PRESETS[name]["vector"], bounds[:, 0], bounds[:, 1])
     rng = np.random.default_rng(seed)
-    jitter = rng.uniform(-0.02, 0.02, size=(n, len(centre))) * (bounds[:, 1] - bounds[:, 0])
+    jitter = rng.uniform(-spread, spread, size=(n, len(centre))) * (bounds[:, 1] - bounds[:, 0])
     return np.clip(centre + jitter, bounds[:, 0], bounds[:, 1])
 
 
@@ -166,26 +166,42 @@ def _probe(config: CampaignConfig, probe_seconds: float, racing: bool) -> Probe:
     warm_up = time.perf_counter() - started
     done, started = 0, time.perf_counter()
     while True:
-        costs = problem(X)
+        problem(X)
         done += len(X)
         elapsed = time.perf_counter() - started
         if elapsed >= probe_seconds:
             break
     factor = 1.0
     if racing:
-        rivals = probe_candidates(config, config.population, seed=1)
-        thresholds = np.full(len(rivals), np.quantile(costs, RACE_PROBE_QUANTILE))
-        raced, started = 0, time.perf_counter()
-        while True:
-            problem.race(rivals, thresholds)
-            raced += len(rivals)
-            spent = time.perf_counter() - started
-            if spent >= probe_seconds:
-                break
-        factor = (spent / raced) / (elapsed / done)
+        factor = _race_factor(problem, config, probe_seconds)
     import numba
 
     return Probe(elapsed / done, done, elapsed, warm_up, factor, numba.get_num_threads())
+
+
+def _timed(run: Any, seconds: float) -> float:
+    """Seconds per call of ``run()``, called at least once and for at least ``seconds``."""
+    calls, started = 0, time.perf_counter()
+    while True:
+        run()
+        calls += 1
+        spent = time.perf_counter() - started
+        if spent >= seconds:
+            return spent / calls
+
+
+def _race_factor(problem: Any, config: CampaignConfig, probe_seconds: float) -> float:
+    """A raced batch's time over the same batch's exact time. The candidates spread as a search's
+    do (RACE_PROBE_SPREAD around the preset: some diverge early, many are far worse than the best);
+    each races against the RACE_PROBE_QUANTILE of their own exact costs, so that as many win as do
+    late in a run. bench/bench_race_probe.py prints it beside real runs' savings (docs/BENCHMARKS.md,
+    "The estimate's racing probe")."""
+    rivals = probe_candidates(config, config.population, seed=1, spread=RACE_PROBE_SPREAD)
+    costs = problem(rivals)
+    thresholds = np.full(len(rivals), np.quantile(costs, RACE_PROBE_QUANTILE))
+    exact = _timed(lambda: problem(rivals), probe_seconds / 2)
+    raced = _timed(lambda: problem.race(rivals, thresholds), probe_seconds / 2)
+    return raced / exact
 
 
 def schedule_seconds(durations: Sequence[float], workers: int) -> float:
@@ -231,4 +247,4 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
 
 __all__ = ["CampaignEstimate", "Probe", "estimate_campaign", "probe_problem", "format_duration",
            "schedule_seconds", "evaluations_per_run", "CONFIRM_ABOVE_SECONDS", "PROBE_SECONDS",
-           "RACE_PROBE_QUANTILE"]
+           "RACE_PROBE_QUANTILE", "RACE_PROBE_SPREAD"]
