@@ -1,7 +1,7 @@
 // HeliTune dashboard entry point: tabs, the hash router, catalogue loading, connection state.
 // Tabs are the [role=tab] buttons of index.html (data-tab="name", panel #panel-name); a tab
 // module registers its routes with js/router.js (see docs/ARCHITECTURE.md, "Dashboard").
-import { bus, loadCatalog, refreshJobs, startJobStream } from "./js/store.js";
+import { bus, jobs, loadCatalog, refreshJobs, startJobStream } from "./js/store.js";
 import { OptimizeTab } from "./js/optimize.js";
 import { TuneTab } from "./js/tune.js";
 import { CompareTab } from "./js/compare.js";
@@ -9,7 +9,7 @@ import { ViewerTab } from "./js/viewer.js";
 import { CampaignTab } from "./js/campaign.js";
 import { AnalysisView } from "./js/analysis.js";
 import { ensureLogin } from "./js/auth.js";
-import { route, navigate, dispatch, startRouter, tabModules, registerTab, tabHash } from "./js/router.js";
+import { route, navigate, dispatch, startRouter, tabModules, registerTab, tabHash, currentRoute } from "./js/router.js";
 import { initTheme } from "./js/theme.js";
 import { $, $$, h, icon } from "./js/util.js";
 
@@ -39,6 +39,7 @@ function showTab(name) {
   if (!tabs.includes(name)) name = tabs[0];
   const changed = current !== name;
   current = name;
+  $("#panel-notfound").hidden = true;
   for (const tab of tabs) {
     const button = $(`#tab-${tab}`);
     const selected = tab === name;
@@ -48,6 +49,65 @@ function showTab(name) {
   }
   document.body.dataset.tab = name;
   if (ready && changed) modules[name]?.onShow?.();
+}
+
+/** A hash that names no route: say so, with a link to every tab (not some other view). */
+function showNotFound(hash) {
+  current = null; // the next tab shown runs its onShow
+  for (const tab of tabNames()) {
+    const button = $(`#tab-${tab}`);
+    button.setAttribute("aria-selected", "false");
+    button.tabIndex = tab === tabNames()[0] ? 0 : -1;
+    $(`#panel-${tab}`).hidden = true;
+  }
+  document.body.dataset.tab = "notfound";
+  $("#notfound-text").replaceChildren("The link ", h("code", {}, decodeURIComponentSafe(hash)),
+    " names no page of this dashboard (it may be mistyped or from another version).");
+  $("#notfound-links").replaceChildren(...tabNames().map((tab) => h("li", {},
+    h("a", { href: tabHash(tab) }, $(`#tab-${tab}`).textContent.trim()))));
+  $("#panel-notfound").hidden = false;
+  if (ready) $("#notfound-title").focus({ preventScroll: true });
+}
+
+function decodeURIComponentSafe(text) {
+  try { return decodeURIComponent(text); } catch { return text; }
+}
+
+/** A job opened (#/jobs/N, a click on its number): its analysis card scrolled into view and the
+ * focus on its heading (the card starts below the fold; the row alone was only highlighted). */
+function revealJob() {
+  if (currentRoute()?.path !== "/jobs/:id") return; // only for the link that opens the job
+  const card = $("#analysis-card");
+  if (!card || card.hidden) return;
+  requestAnimationFrame(() => {
+    card.scrollIntoView({ block: "start" });
+    $("#analysis-title").focus({ preventScroll: true });
+  });
+}
+
+const INTRO_KEY = "helitune.introDismissed";
+
+/** First visit: what this is and what to do first, until dismissed (remembered in localStorage). */
+function setupIntro() {
+  const intro = $("#intro");
+  let dismissed = false;
+  try { dismissed = localStorage.getItem(INTRO_KEY) === "1"; } catch { /* storage off: show it */ }
+  intro.hidden = dismissed;
+  $("#intro-dismiss").addEventListener("click", () => {
+    try { localStorage.setItem(INTRO_KEY, "1"); } catch { /* nothing to remember it in */ }
+    intro.hidden = true;
+    $("#f-algorithm").focus();
+  });
+}
+
+/** The convergence chart's empty line says what to do: get jobs first, or tick one. */
+function renderConvergenceEmpty() {
+  const empty = $("#conv-empty");
+  const text = jobs.size
+    ? ["Tick ", h("strong", {}, "Show"), " on a job in the table above to draw its convergence here."]
+    : ["No jobs yet: start one with the ", h("em", {}, "Start an optimization"), " form; its convergence is drawn here."];
+  empty.replaceChildren(...text);
+  empty.dataset.jobs = String(jobs.size);
 }
 
 /** A click or a key on a tab: go to the tab's plain route (a history entry). */
@@ -79,7 +139,9 @@ function setupTabs() {
   // the links of before the router ("#3d", "#optimize") still work
   route("/viewer", "viewer");
   bus.on("show-tab", (name) => { if (name !== current) goToTab(name); });
-  startRouter(showTab);
+  // the skip link moves the focus, not the route
+  $(".skip-link").addEventListener("click", (e) => { e.preventDefault(); $("#main").focus(); });
+  startRouter(showTab, showNotFound);
 }
 
 function setConnection(state) {
@@ -105,6 +167,7 @@ async function waitForPlotly() {
 async function start() {
   initTheme();
   setupTabs();
+  setupIntro();
   showTab(tabNames()[0]);
   await ensureLogin();
   try {
@@ -122,6 +185,9 @@ async function start() {
   campaign.init();
   analysis.init();
   bus.on("job-hidden", () => analysis.hide());
+  bus.on("job-shown", revealJob); // after analysis.init's own handler: the card is shown by then
+  bus.on("jobs", renderConvergenceEmpty);
+  renderConvergenceEmpty();
   bus.on("connection", setConnection);
   try {
     await refreshJobs();

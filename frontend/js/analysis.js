@@ -1,14 +1,20 @@
 // A job's analysis views, as Optuna Dashboard offers for a study: every evaluated candidate
-// (GET /api/jobs/{id}/evaluations) as a parallel-coordinates plot of the 25 parameters coloured
-// by cost, a slice plot (cost against one parameter), the parameter importance the service
-// computes (GET /api/jobs/{id}/importance), CSV/JSON exports, and the job's best controller as C
-// sources (GET /api/jobs/{id}/export, a zip). Shown for #/jobs/N.
+// (GET /api/jobs/{id}/evaluations) as parallel coordinates of the best candidates on the most
+// important parameters (SVG lines: no WebGL trace draws under the service's CSP), a slice plot
+// (cost against one parameter), the parameter importance the service computes
+// (GET /api/jobs/{id}/importance), CSV/JSON exports, and the job's best controller as C sources
+// (GET /api/jobs/{id}/export, a zip). Shown for #/jobs/N.
 import { api, downloadFile } from "./api.js";
 import { bus, catalog, jobs } from "./store.js";
 import { h, $, fmt } from "./util.js";
-import { themed, axisColors, observeChart, PLOT_CONFIG } from "./plots.js";
+import { themed, axisColors, observeChart, PLOT_CONFIG, parallelFigure, logAxis } from "./plots.js";
 
-const PARCOORDS_MAX = 3000; // candidates drawn in the parallel coordinates (the best ones)
+// Parallel coordinates: how many axes (the most important parameters, then the cost) and lines
+// (the best candidates) by default; the chooser offers the others.
+const AXES_CHOICES = [6, 10, 0]; // 0: every parameter
+const LINES_CHOICES = [50, 150, 500, 0]; // 0: every kept candidate
+const DEFAULT_AXES = 6;
+const DEFAULT_LINES = 150;
 
 export class AnalysisView {
   constructor() {
@@ -28,6 +34,15 @@ export class AnalysisView {
     $("#analysis-status").before(this.exportError);
     bus.on("theme", () => { if (this.data) this.draw(); });
     $("#analysis-slice-param").addEventListener("change", () => this.drawSlice());
+    this.axesSelect = h("select", { id: "analysis-pc-axes" }, AXES_CHOICES.map((n) =>
+      h("option", { value: n, selected: n === DEFAULT_AXES }, n ? `the ${n} most important parameters` : "every parameter")));
+    this.linesSelect = h("select", { id: "analysis-pc-lines" }, LINES_CHOICES.map((n) =>
+      h("option", { value: n, selected: n === DEFAULT_LINES }, n ? `the best ${n}` : "every candidate")));
+    for (const select of [this.axesSelect, this.linesSelect]) select.addEventListener("change", () => { if (this.data) this.drawParcoords(); });
+    $("#analysis-parcoords").closest(".chart-box").before(h("p", { class: "hint", id: "analysis-pc-controls" },
+      h("label", { for: "analysis-pc-axes" }, "Axes: "), this.axesSelect, " ",
+      h("label", { for: "analysis-pc-lines" }, "lines: "), this.linesSelect,
+      h("span", { id: "analysis-pc-order" }, "")));
     $("#analysis-close").addEventListener("click", () => { location.hash = "#/optimize"; });
     for (const id of ["#analysis-parcoords", "#analysis-slice", "#analysis-importance"]) observeChart($(id));
   }
@@ -76,6 +91,7 @@ export class AnalysisView {
 
   async show(id) {
     this.jobId = id;
+    this.ranking = null; // the parameters by importance, once GET .../importance answers
     this.card.hidden = false;
     this.exportError.hidden = true;
     this.exportError.replaceChildren();
@@ -134,19 +150,46 @@ export class AnalysisView {
     this.drawSlice();
   }
 
+  /** The parameters shown as axes: the most important first (the service's importance, or
+   * until it answers the candidates' |correlation| with log cost), in the job's order. */
+  axisNames() {
+    const { params, cost, parameters } = this.data;
+    const wanted = Number(this.axesSelect.value) || parameters.length;
+    let ranked = this.ranking;
+    if (!ranked) {
+      const logc = cost.map((c) => Math.log10(Math.max(c, 1e-12)));
+      const corr = parameters.map((name, k) => {
+        const xs = params.map((p) => p[k]);
+        const mx = xs.reduce((a, b) => a + b, 0) / xs.length; const my = logc.reduce((a, b) => a + b, 0) / logc.length;
+        let sxy = 0; let sxx = 0; let syy = 0;
+        xs.forEach((x, i) => { sxy += (x - mx) * (logc[i] - my); sxx += (x - mx) ** 2; syy += (logc[i] - my) ** 2; });
+        return [name, sxx > 0 && syy > 0 ? Math.abs(sxy) / Math.sqrt(sxx * syy) : 0];
+      });
+      ranked = corr.sort((a, b) => b[1] - a[1]).map((p) => p[0]);
+    }
+    const chosen = new Set(ranked.slice(0, wanted));
+    return { names: parameters.filter((p) => chosen.has(p)), by: this.ranking ? "importance" : "correlation with log10 RMSE" };
+  }
+
   drawParcoords() {
     const { params, cost, parameters } = this.data;
-    const order = cost.map((c, i) => [c, i]).sort((a, b) => a[0] - b[0]).slice(0, PARCOORDS_MAX).map((p) => p[1]);
-    const logCost = order.map((i) => Math.log10(Math.max(cost[i], 1e-12)));
-    const dims = parameters.map((name, k) => ({ label: name, values: order.map((i) => params[i][k]) }));
-    dims.push({ label: "log10 cost", values: logCost });
-    const layout = { ...themed(), margin: { l: 40, r: 40, t: 40, b: 20 } };
-    window.Plotly.react($("#analysis-parcoords"), [{
-      type: "parcoords", dimensions: dims,
-      line: { color: logCost, colorscale: "Viridis", reversescale: true, showscale: true, colorbar: { title: { text: "log10 RMSE" } } },
-    }], layout, PLOT_CONFIG);
-    $("#analysis-parcoords").dataset.dimensions = dims.length;
-    $("#analysis-parcoords").dataset.lines = order.length;
+    const el = $("#analysis-parcoords");
+    const wantedLines = Number(this.linesSelect.value) || cost.length;
+    const order = cost.map((c, i) => [c, i]).filter((p) => Number.isFinite(p[0])).sort((a, b) => a[0] - b[0])
+      .slice(0, wantedLines).map((p) => p[1]);
+    if (!order.length) { window.Plotly.purge(el); el.dataset.lines = 0; return; }
+    const { names, by } = this.axisNames();
+    const axes = names.map((name) => { const k = parameters.indexOf(name); return { name, values: order.map((i) => params[i][k]) }; });
+    axes.push({ name: "RMSE [rad]", values: order.map((i) => cost[i]), format: (v) => Number(v).toPrecision(3) });
+    const figure = parallelFigure(axes, order.map((i) => cost[i]));
+    window.Plotly.react(el, figure.traces, figure.layout, PLOT_CONFIG);
+    el.dataset.dimensions = axes.length;
+    el.dataset.lines = order.length;
+    el.dataset.axes = axes.map((a) => a.name).join(",");
+    el.setAttribute("aria-label", `Parallel coordinates of the best ${order.length} of ${cost.length} candidates on ` +
+      `${names.length} parameters (${names.join(", ")}) and the RMSE`);
+    $("#analysis-pc-order").textContent = ` (axes: the ${names.length === parameters.length ? "" : "most important "}` +
+      `parameters by ${by}; each axis from its lowest to its highest value among the lines drawn)`;
   }
 
   drawSlice() {
@@ -155,8 +198,9 @@ export class AnalysisView {
     const k = this.data.parameters.indexOf(name);
     const axes = axisColors();
     const raced = this.data.raced || this.data.cost.map(() => false); // a raced cost is a lower bound
+    // `scatter` (SVG), not `scattergl`: WebGL cannot start under the service's CSP
     window.Plotly.react($("#analysis-slice"), [{
-      type: "scattergl", mode: "markers", x: this.data.params.map((p) => p[k]), y: this.data.cost,
+      type: "scatter", mode: "markers", x: this.data.params.map((p) => p[k]), y: this.data.cost,
       text: raced.map((r) => (r ? "≥ " : "")), customdata: raced.map((r) => (r ? " (raced: a lower bound)" : "")),
       marker: {
         size: 4, color: this.data.iteration, colorscale: "Blues", showscale: true, colorbar: { title: { text: "iteration" } },
@@ -165,7 +209,7 @@ export class AnalysisView {
       hovertemplate: `${name} %{x:.4g}<br>RMSE %{text}%{y:.4g} rad%{customdata}<extra></extra>`,
     }], {
       ...themed(), margin: { l: 64, r: 16, t: 10, b: 44 }, uirevision: name,
-      xaxis: { title: { text: name }, ...axes }, yaxis: { title: { text: "cost (RMSE) [rad]" }, type: "log", ...axes },
+      xaxis: { title: { text: name }, ...axes }, yaxis: logAxis(this.data.cost, { title: { text: "cost (RMSE) [rad]" }, ...axes }),
     }, PLOT_CONFIG);
     $("#analysis-slice").dataset.points = this.data.cost.length;
   }
@@ -177,6 +221,8 @@ export class AnalysisView {
       const result = await api.get(`api/jobs/${id}/importance`);
       if (this.jobId !== id) return;
       const sorted = [...result.importances].sort((a, b) => a.importance - b.importance);
+      this.ranking = [...sorted].reverse().map((i) => i.name);
+      if (this.data) this.drawParcoords(); // the axes: the most important parameters
       window.Plotly.react($("#analysis-importance"), [{
         type: "bar", orientation: "h", x: sorted.map((i) => i.importance), y: sorted.map((i) => i.name),
         error_x: { type: "data", array: sorted.map((i) => i.std), visible: true },

@@ -13,16 +13,84 @@ export class ApiError extends Error {
   }
 }
 
-/** Turn FastAPI's error body into {message, fields}. */
-export function parseErrorBody(status, body) {
+// Pydantic's own sentences, in the app's words (the app's style: "field: must be at least 1,
+// got -5"): the service's messages for its own checks read that way already; these are the
+// ones pydantic words for types and limits. Each entry: the error's type -> (limit, got) ->
+// the message without the field's name. The service keeps pydantic's text (API clients and its
+// tests read it); the dashboard shows this.
+const num = (text) => (/(-?[\d.]+(?:e[-+]?\d+)?)\s*$/i.exec(text) || [])[1];
+const gotText = (value) => (value === undefined ? "" : `, got ${typeof value === "string" ? JSON.stringify(value) : JSON.stringify(value)}`);
+const PYDANTIC_WORDS = {
+  greater_than_equal: (m, got) => `must be at least ${num(m)}${gotText(got)}`,
+  greater_than: (m, got) => `must be greater than ${num(m)}${gotText(got)}`,
+  less_than_equal: (m, got) => `must be at most ${num(m)}${gotText(got)}`,
+  less_than: (m, got) => `must be less than ${num(m)}${gotText(got)}`,
+  too_short: (m, got) => {
+    const [, n, kind] = /at least (\d+) (item|character)/.exec(m) || [];
+    if (!n) return null;
+    const count = Array.isArray(got) || typeof got === "string" ? got.length : (/not (\d+)/.exec(m) || [])[1];
+    return `needs at least ${n} ${kind}${n === "1" ? "" : "s"}${count === undefined ? "" : count === 0 || count === "0" ? ", got none" : `, got ${count}`}`;
+  },
+  too_long: (m, got) => {
+    const [, n, kind] = /at most (\d+) (item|character)/.exec(m) || [];
+    if (!n) return null;
+    const count = Array.isArray(got) || typeof got === "string" ? got.length : (/not (\d+)/.exec(m) || [])[1];
+    return `takes at most ${n} ${kind}${n === "1" ? "" : "s"}${count === undefined ? "" : `, got ${count}`}`;
+  },
+  missing: () => "required; enter a value",
+  float_parsing: (m, got) => `not a number${gotText(got)}`,
+  float_type: (m, got) => `must be a number${gotText(got)}`,
+  int_parsing: (m, got) => `must be a whole number${gotText(got)}`,
+  int_type: (m, got) => `must be a whole number${gotText(got)}`,
+  int_from_float: (m, got) => `must be a whole number${gotText(got)}`,
+  finite_number: (m, got) => `must be a finite number${gotText(got)}`,
+  bool_parsing: (m, got) => `must be true or false${gotText(got)}`,
+  bool_type: (m, got) => `must be true or false${gotText(got)}`,
+  string_type: (m, got) => `must be text${gotText(got)}`,
+  list_type: () => "must be a list",
+  dict_type: () => "must be an object {name: value}",
+  extra_forbidden: (m) => `is not a field here${(/;(.*)$/.exec(m) || [])[1] ? `;${/;(.*)$/.exec(m)[1]}` : ""}`,
+  literal_error: (m, got) => `must be one of ${m.replace(/^.*Input should be /, "")}${gotText(got)}`,
+  enum: (m, got) => `must be one of ${m.replace(/^.*Input should be /, "")}${gotText(got)}`,
+  string_too_short: (m, got) => PYDANTIC_WORDS.too_short(m, got),
+  string_too_long: (m, got) => PYDANTIC_WORDS.too_long(m, got),
+  value_error: (m) => (/Value error, /.test(m) ? m.replace(/^(.*?)Value error, /, "") : null),
+};
+
+/** The value the request sent at `loc` (["iterations"], ["cost", "effort_weight"]), if any. */
+function sentAt(sent, loc) {
+  let value = sent;
+  for (const key of loc) {
+    if (value === null || typeof value !== "object" || !(key in value)) return undefined;
+    value = value[key];
+  }
+  return value;
+}
+
+/** One error entry's message in the app's words: "path: what is wrong, with the limit". */
+export function plainMessage(entry, sent) {
+  const loc = Array.isArray(entry.loc) ? entry.loc.filter((p) => p !== "body").map(String) : [];
+  const raw = String(entry.msg ?? entry.message ?? JSON.stringify(entry));
+  const path = loc.join(".");
+  const bare = path && raw.startsWith(`${path}: `) ? raw.slice(path.length + 2) : raw;
+  const words = PYDANTIC_WORDS[entry.type];
+  let text = null;
+  if (words && /^(Input should|List should|String should|Field required|Extra inputs|Value error|Dictionary should|Input is not|Input should be a finite)/.test(bare)) {
+    text = words(bare, entry.type === "missing" ? undefined : sentAt(sent, loc));
+  }
+  const own = text ?? bare;
+  return { field: loc, msg: path ? `${path}: ${own}` : own };
+}
+
+/** Turn FastAPI's error body into {message, fields}; `sent`: the request's body (to say what
+ * was sent beside the limit it broke). */
+export function parseErrorBody(status, body, sent) {
   const detail = body && body.detail !== undefined ? body.detail : body;
   if (Array.isArray(detail)) {
-    const fields = detail.map((d) => {
-      const loc = Array.isArray(d.loc) ? d.loc.filter((p) => p !== "body") : [];
-      return { field: loc.map(String), msg: String(d.msg ?? d.message ?? JSON.stringify(d)) };
-    });
-    const message = fields.map((f) => (f.field.length && !f.msg.startsWith(f.field.at(-1))
-      ? `${f.field.join(".")}: ${f.msg}` : f.msg)).join("; ");
+    const fields = detail.map((d) => (d && typeof d === "object" ? plainMessage(d, sent)
+      : { field: [], msg: String(d) }));
+    const named = (f) => !f.field.length || f.msg.startsWith(`${f.field.join(".")}:`) || f.msg.startsWith(`${f.field.at(-1)}:`);
+    const message = fields.map((f) => (named(f) ? f.msg : `${f.field.join(".")}: ${f.msg}`)).join("; ");
     return { message: message || `HTTP ${status}`, fields };
   }
   if (typeof detail === "string") return { message: detail, fields: [] };
@@ -49,7 +117,7 @@ export async function request(method, path, body, { signal } = {}) {
     try { data = JSON.parse(text); } catch { data = text; }
   }
   if (!response.ok) {
-    const { message, fields } = parseErrorBody(response.status, data);
+    const { message, fields } = parseErrorBody(response.status, data, body);
     let prefix = "";
     if (response.status === 413) prefix = "Request too large: ";
     else if (response.status === 429 || response.status === 503) prefix = "Server busy: ";

@@ -7,6 +7,7 @@ import { CostForm } from "./cost-form.js";
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
 import { h, $, fmt, fmtSeconds, debounce, statusBadge, PALETTE, DASHES } from "./util.js";
 import { convergenceLayout, PLOT_CONFIG } from "./plots.js";
+import { route, navigate, updateRoute } from "./router.js";
 
 const NUMBER_FIELDS = ["runs", "iterations", "population", "seed"];
 
@@ -35,6 +36,9 @@ export class CampaignTab {
     this.shown = false;
     this.hyperInputs = new Map(); // "alg.name" -> input
     this.estimateSoon = debounce(() => this.estimate(), 600);
+    this.listSeq = 0; // the newest loadList wins (a link, the select, a final update)
+    this.showSeq = 0; // the newest show wins
+    this.firstLoad = false; // the first list load is queued (a link's route may name the campaign)
   }
 
   init() {
@@ -57,21 +61,40 @@ export class CampaignTab {
     this.form.addEventListener("input", () => this.estimateSoon());
     this.form.addEventListener("submit", (e) => { e.preventDefault(); this.start(); });
     $("#cf-estimate").addEventListener("click", () => this.estimate());
-    $("#cp-select").addEventListener("change", () => this.show(Number($("#cp-select").value)));
+    // choosing a campaign is a step of the history, and its link: #/campaigns/N
+    $("#cp-select").addEventListener("change", () => {
+      const id = Number($("#cp-select").value);
+      if (id) { updateRoute(`campaigns/${id}`, {}, { push: true }); this.show(id); }
+    });
     $("#cp-refresh").addEventListener("click", () => this.loadList());
     $("#cp-cancel").addEventListener("click", () => this.cancel());
-    bus.on("campaign-show", (id) => { // from the Compare tab
-      this.requested = id;
-      if (this.shown) this.loadList(id);
-      bus.emit("show-tab", "campaign");
-    });
+    bus.on("campaign-show", (id) => navigate(`#/campaigns/${id}`)); // from the Compare tab
+    // the tab's plain route: the campaign shown is named in the link (once loaded, by show())
+    const plain = () => { if (this.current && !this.firstLoad) updateRoute(`campaigns/${this.current.id}`); };
+    route("/campaign", "campaign", plain);
+    route("/campaigns", "campaign", plain);
+    route("/campaigns/:id", "campaign", ({ id }) => this.fromRoute(id));
+  }
+
+  /** #/campaigns/N: the Campaign tab with campaign N selected (or a line saying it does not exist). */
+  fromRoute(text) {
+    const id = Number(text);
+    if (!Number.isInteger(id) || id < 1) {
+      this.requested = undefined;
+      $("#cp-status").textContent = `"${text}" in the link is not a campaign number (#/campaigns/1, #/campaigns/2, …).`;
+      this.loadError = true;
+      return;
+    }
+    this.requested = id;
+    if (this.shown && !this.firstLoad) this.loadList(id);
   }
 
   onShow() {
     if (!this.shown) {
       this.shown = true;
-      this.loadList(this.requested);
-      this.estimate();
+      // after the route's handler (dispatch shows the tab first): a link's campaign is the one loaded
+      this.firstLoad = true;
+      queueMicrotask(() => { this.firstLoad = false; this.loadList(this.requested); this.estimate(); });
     }
     for (const id of ["#cp-box", "#cp-fig8"]) if (window.Plotly && $(id).data) window.Plotly.Plots.resize($(id));
   }
@@ -189,8 +212,10 @@ export class CampaignTab {
   // ------------------------------------------------------------ the campaigns
   async loadList(select) {
     const status = $("#cp-status");
+    const seq = ++this.listSeq;
     try {
       const { items } = await api.get("api/campaigns?limit=100");
+      if (seq !== this.listSeq) return; // a newer load is on its way
       const sel = $("#cp-select");
       sel.replaceChildren(...(items.length ? items.map((c) => h("option", { value: c.id },
         `#${c.id} ${c.label || c.config.algorithms.join(", ")} (${c.status})`))
@@ -198,17 +223,34 @@ export class CampaignTab {
       sel.disabled = !items.length;
       const id = select ?? (this.current && items.some((c) => c.id === this.current.id) ? this.current.id : items[0]?.id);
       if (id) { sel.value = String(id); await this.show(id); } else this.render(null);
+      this.requested = undefined; // a link's campaign is shown; later loads keep the one chosen
     } catch (err) {
       status.textContent = `Could not load campaigns: ${err.message}`;
     }
   }
 
   async show(id) {
+    const seq = ++this.showSeq;
     this.socket?.close();
     this.socket = null;
     this.tablesFor = null;
     this.tables = null;
-    this.render(await api.get(`api/campaigns/${id}`));
+    let campaign;
+    try {
+      campaign = await api.get(`api/campaigns/${id}`);
+    } catch (err) {
+      if (seq !== this.showSeq) return;
+      $("#cp-status").textContent = err.status === 404 ? `Campaign #${id} does not exist.` : `Could not load campaign #${id}: ${err.message}`;
+      this.loadError = true;
+      this.render(null, { missing: true });
+      return;
+    }
+    if (seq !== this.showSeq) return; // another campaign was chosen meanwhile
+    // a load error's text goes once a campaign loads; any other (a cancel's confirmation) stays
+    if (this.loadError) $("#cp-status").textContent = "";
+    this.loadError = false;
+    this.render(campaign);
+    updateRoute(`campaigns/${id}`); // the link names what is shown (only while this tab is)
     if (this.current.status === "running") {
       this.socket = openSocket(`ws/campaigns/${id}`, {
         onMessage: (m) => {
@@ -232,11 +274,11 @@ export class CampaignTab {
   }
 
   // ------------------------------------------------------------ rendering
-  render(c) {
+  render(c, { missing = false } = {}) {
     this.current = c;
     const view = $("#cp-view");
     view.hidden = !c;
-    $("#cp-empty").hidden = Boolean(c);
+    $("#cp-empty").hidden = Boolean(c) || missing;
     if (!c) return;
     view.dataset.campaignId = c.id;
     view.dataset.status = c.status;
@@ -282,6 +324,12 @@ export class CampaignTab {
       h("tbody", {}, rows))));
   }
 
+  /** The y axis's title with its unit: J = RMSE [rad], + lambda IACS / T with an effort weight. */
+  costAxis(c, what) {
+    const weighted = Number(c?.config?.cost?.effort_weight) > 0;
+    return `${what} J = RMSE${weighted ? " + λ IACS / T" : ""} [rad]`;
+  }
+
   renderBoxes(c) {
     if (!window.Plotly) return;
     const traces = c.algorithms.filter((a) => a.final_costs.length).map((a) => ({
@@ -293,23 +341,28 @@ export class CampaignTab {
     box.dataset.points = traces.reduce((n, t) => n + t.y.length, 0);
     window.Plotly.react(box, traces, {
       ...convergenceLayout({ uirevision: "cp-box", showlegend: false }, !traces.length),
-      xaxis: { visible: traces.length > 0 }, yaxis: { title: { text: "final cost" }, type: "log", visible: traces.length > 0 },
+      xaxis: { visible: traces.length > 0 }, yaxis: { title: { text: this.costAxis(c, "final cost") }, type: "log", visible: traces.length > 0 },
     }, PLOT_CONFIG);
   }
 
   renderRuns(c) {
-    const rows = c.runs.map((r) => h("tr", { id: `cp-run-${r.job_id}`, dataset: { status: r.status } },
-      h("td", {}, `${r.algorithm}`), h("td", { class: "num" }, r.run), h("td", { class: "num" }, `#${r.job_id}`),
+    // runs are numbered from 1 as a reader counts them (the API's run index is 0-based), and
+    // each algorithm is named as the registry labels it
+    const rows = c.runs.map((r) => h("tr", { id: `cp-run-${r.job_id}`, dataset: { status: r.status, run: r.run } },
+      h("td", {}, this.label(r.algorithm)), h("td", { class: "num" }, String(r.run + 1)), h("td", { class: "num" }, `#${r.job_id}`),
       h("td", {}, statusBadge(r.status)), h("td", { class: "num" }, `${r.iteration} / ${c.config.iterations}`),
       h("td", { class: "num" }, fmt(r.best_cost)),
       h("td", { class: "actions-cell" }, r.best_cost === null ? "" : [
         h("button", { type: "button", class: "small", onclick: () => bus.emit("tune-load-job", r.job_id),
-          "aria-label": `Open run ${r.run} of ${r.algorithm} in Tune` }, "Tune"),
+          "aria-label": `Open run ${r.run + 1} of ${this.label(r.algorithm)} in Tune` }, "Tune"),
         h("button", { type: "button", class: "small", onclick: () => bus.emit("viewer-load", { job_id: r.job_id }),
-          "aria-label": `Show run ${r.run} of ${r.algorithm} in 3D` }, "3D")])));
-    $("#cp-runs").replaceChildren(h("div", { class: "table-wrap" }, h("table", { class: "data-table" },
+          "aria-label": `Show run ${r.run + 1} of ${this.label(r.algorithm)} in 3D` }, "3D")])));
+    // a header is aligned as its column's values are (numbers to the right)
+    const NUMERIC = new Set(["Run", "Job", "Iteration", "Best cost"]);
+    $("#cp-runs").replaceChildren(h("div", { class: "table-wrap" }, h("table", { class: "data-table", id: "cp-runs-table" },
       h("caption", { class: "visually-hidden" }, "The campaign's runs (each a job)"),
-      h("thead", {}, h("tr", {}, ["Algorithm", "Run", "Job", "Status", "Iteration", "Best cost", ""].map((t) => h("th", { scope: "col" }, t)))),
+      h("thead", {}, h("tr", {}, ["Algorithm", "Run", "Job", "Status", "Iteration", "Best cost", "Open"].map((t) =>
+        h("th", { scope: "col", class: NUMERIC.has(t) ? "num" : "" }, t)))),
       h("tbody", {}, rows))));
   }
 
@@ -378,7 +431,7 @@ export class CampaignTab {
     });
     const fig = $("#cp-fig8");
     fig.dataset.traces = algs.length;
-    window.Plotly.react(fig, traces, convergenceLayout({ uirevision: "cp-fig8", yaxis: { title: { text: "best cost so far" },
+    window.Plotly.react(fig, traces, convergenceLayout({ uirevision: "cp-fig8", yaxis: { title: { text: this.costAxis(this.current, "best cost so far") },
       type: "log", exponentformat: "power" } }, !algs.length), PLOT_CONFIG);
   }
 

@@ -5,10 +5,18 @@ import { h, $, fmt, fmtSeconds, icon, PALETTE, DASHES } from "./util.js";
 import { convergenceLayout, observeChart, PLOT_CONFIG } from "./plots.js";
 import { route, navigate, hashFor } from "./router.js";
 
+// Opening Compare selects the latest few finished jobs started by hand, never a campaign's runs
+// (a campaign has its own tab); a job finishing later, started by hand, is added.
+const DEFAULT_SELECTED = 4;
+/** A campaign's run (backend/campaigns.py labels its jobs "campaign N: alg run r"). */
+export function isCampaignRun(job) {
+  return /^campaign \d+:/.test(job?.label || "");
+}
+
 export class CompareTab {
   constructor() {
     this.selected = new Set();
-    this.known = new Set(); // finished job ids already offered (new ones start selected)
+    this.known = new Set(); // finished job ids already offered
     this.chart = $("#c-chart");
     this.pending = false;
     this.shown = false;
@@ -56,8 +64,12 @@ export class CompareTab {
 
   renderList() {
     const finished = this.finished();
-    for (const j of finished) {
-      if (!this.known.has(j.id)) { this.known.add(j.id); if (!this.linked) this.selected.add(j.id); }
+    const fresh = finished.filter((j) => !this.known.has(j.id));
+    const first = this.known.size === 0;
+    for (const j of fresh) this.known.add(j.id);
+    if (!this.linked) {
+      const byHand = fresh.filter((j) => !isCampaignRun(j)).sort((a, b) => b.id - a.id);
+      for (const j of first ? byHand.slice(0, DEFAULT_SELECTED) : byHand) this.selected.add(j.id);
     }
     const box = $("#c-jobs");
     if (!finished.length) {
@@ -94,23 +106,18 @@ export class CompareTab {
     if (!window.Plotly) return;
     const jobsById = new Map(this.finished().map((j) => [j.id, j]));
     const ids = [...this.selected].filter((id) => jobsById.has(id)).sort((a, b) => a - b);
+    // One trace, colour and legend entry per job ("MPSO #12"); the dash tells the algorithms apart.
     const algos = [...new Set(ids.map((id) => jobsById.get(id).request?.algorithm))];
-    const seenAlgo = new Set();
-    const runIndex = new Map();
-    const traces = ids.map((id) => {
-      const job = jobsById.get(id);
-      const algo = job.request?.algorithm;
-      const k = algos.indexOf(algo);
-      const run = (runIndex.get(algo) || 0);
-      runIndex.set(algo, run + 1);
+    const traces = ids.map((id, k) => {
+      const algo = jobsById.get(id).request?.algorithm;
+      const a = algos.indexOf(algo);
       const items = historyOf(id);
-      const first = !seenAlgo.has(algo);
-      seenAlgo.add(algo);
+      const name = `${algorithmLabel(algo)} #${id}`;
       return {
-        type: "scatter", mode: "lines", name: algorithmLabel(algo), legendgroup: algo, showlegend: first,
+        type: "scatter", mode: "lines", name, legendgroup: `job-${id}`, showlegend: true,
         x: items.map((it) => it.iteration), y: items.map((it) => it.best_cost),
-        line: { color: PALETTE[k % PALETTE.length], dash: DASHES[k % DASHES.length], width: 1.8 },
-        hovertemplate: `#${id} iteration %{x}<br>best RMSE %{y:.4g}<extra>${algorithmLabel(algo)}</extra>`,
+        line: { color: PALETTE[k % PALETTE.length], dash: DASHES[a % DASHES.length], width: 1.8 },
+        hovertemplate: `iteration %{x}<br>best RMSE %{y:.4g}<extra>${name}</extra>`,
       };
     });
     $("#c-chart-empty").hidden = ids.length > 0;

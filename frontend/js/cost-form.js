@@ -90,7 +90,9 @@ export class CostForm {
     for (const field of this.fields.filter((f) => f.kind === "float")) {
       const input = this.inputs.get(field.name);
       if (input.value.trim() === "" && field.nullable) continue;
-      const { error } = readNumberField(input, { name: field.name, min: field.low ?? undefined, max: field.high ?? undefined });
+      // an empty field that cannot be "none" is refused, never sent as "use the default"
+      const { error } = readNumberField(input, { name: field.name, min: field.low ?? undefined, max: field.high ?? undefined,
+                                                 required: !field.nullable && !input.disabled });
       if (error) problems.push({ field: ["cost", field.name], msg: error });
       else if (field.low_open && Number(input.value) <= field.low) {
         problems.push({ field: ["cost", field.name], msg: `${field.name}: must be greater than ${field.low}` });

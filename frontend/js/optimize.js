@@ -25,8 +25,8 @@ const SORT_KEYS = {
   elapsed: (j) => j.elapsed,
 };
 const NUMBER_FIELDS = [
-  { name: "iterations", integer: true }, { name: "population", integer: true },
-  { name: "seed", integer: true },
+  { name: "iterations", integer: true, required: true }, { name: "population", integer: true, required: true },
+  { name: "seed", integer: true }, // empty: no seed (random)
 ];
 
 /** What a job's status line says now (it follows the job until it ends). */
@@ -171,21 +171,22 @@ export class OptimizeTab {
   check() {
     const problems = [];
     const f = this.form.elements;
-    for (const { name, integer } of NUMBER_FIELDS) {
+    for (const { name, integer, required } of NUMBER_FIELDS) {
       const input = f[name];
       const limit = this.limits[name] || {};
       const { error } = readNumberField(input, {
-        name, integer, min: input.min !== "" ? input.min : limit.minimum, max: input.max !== "" ? input.max : limit.maximum,
+        name, integer, required, min: input.min !== "" ? input.min : limit.minimum, max: input.max !== "" ? input.max : limit.maximum,
       });
       if (error) problems.push({ field: [name], msg: error });
     }
     for (const [name, { input, hp }] of this.hyperInputs) {
-      const { error } = readNumberField(input, { name, integer: hp.kind === "int", min: hp.low, max: hp.high });
-      if (error) problems.push({ field: ["hyperparameters", name], msg: `hyperparameters.${error}` });
+      // an empty or unreadable hyperparameter is refused, never sent as "use the default"
+      const { error } = readNumberField(input, { name, integer: hp.kind === "int", min: hp.low, max: hp.high, required: true });
+      if (error) problems.push({ field: ["hyperparameters", name], msg: `hyperparameters.${error}${/required/.test(error) ? ` (default ${hp.default})` : ""}` });
     }
     problems.push(...this.cost.check());
     for (const spec of this.options.specs.filter((sp) => sp.kind === "float" || sp.kind === "int")) {
-      const { error } = readNumberField(this.options.inputs.get(spec.name), { name: spec.name, min: spec.low, max: spec.high });
+      const { error } = readNumberField(this.options.inputs.get(spec.name), { name: spec.name, min: spec.low, max: spec.high, required: true });
       if (error) problems.push({ field: ["options", spec.name], msg: `options.${error}` });
     }
     return problems;

@@ -240,3 +240,88 @@ export function robustnessFigure(sweep) {
   };
   return { traces, layout };
 }
+
+// ---------------------------------------------------------------- parallel coordinates (SVG)
+// Plotly's `parcoords` (and every *gl trace) is WebGL, whose shader compiler (regl) generates code
+// at run time: the service's CSP (script-src 'self', no 'unsafe-eval') blocks it. These are
+// ordinary `scatter` lines on normalised axes (SVG): one trace per rank band, the candidate's
+// values joined across the axes, the bands separated by nulls. The best band is drawn last (on
+// top), thickest and opaque; the worse bands thinner and fainter.
+const BANDS = [ // share of the drawn lines (best first), colour, width, opacity
+  { upTo: 0.05, color: "#D55E00", width: 2.6, opacity: 1 },
+  { upTo: 0.15, color: "#E69F00", width: 1.8, opacity: 0.9 },
+  { upTo: 0.35, color: "#009E73", width: 1.3, opacity: 0.7 },
+  { upTo: 0.6, color: "#56B4E9", width: 1, opacity: 0.5 },
+  { upTo: 1, color: "#8a94a6", width: 0.8, opacity: 0.35 },
+];
+
+/** A short axis label: at most `max` characters, the end kept (the index of sigma_theta_3). */
+export function shortLabel(name, max = 12) {
+  return name.length <= max ? name : `${name.slice(0, max - 5)}…${name.slice(-4)}`;
+}
+
+/**
+ * @param {Array<{name: string, values: number[], format?: (v: number) => string}>} axes  one value per line
+ * @param {number[]} cost  the lines' costs, sorted best first (the lines' order)
+ */
+export function parallelFigure(axes, cost) {
+  const n = cost.length;
+  const k = axes.length;
+  const ranges = axes.map((a) => {
+    let lo = Infinity; let hi = -Infinity;
+    for (const v of a.values) { if (v < lo) lo = v; if (v > hi) hi = v; }
+    return [lo, hi];
+  });
+  const norm = (v, [lo, hi]) => (hi > lo ? (v - lo) / (hi - lo) : 0.5);
+  const traces = [];
+  let start = 0;
+  BANDS.forEach((band, b) => {
+    const end = b === BANDS.length - 1 ? n : Math.max(start, Math.min(n, Math.ceil(band.upTo * n)));
+    if (end <= start) return;
+    const x = []; const y = []; const text = [];
+    for (let i = start; i < end; i++) {
+      for (let j = 0; j < k; j++) {
+        const v = axes[j].values[i];
+        x.push(j); y.push(norm(v, ranges[j]));
+        text.push(`#${i + 1} of ${n}: ${axes[j].name} = ${axes[j].format ? axes[j].format(v) : Number(v).toPrecision(4)}`);
+      }
+      x.push(null); y.push(null); text.push("");
+    }
+    const first = start + 1;
+    traces.push({
+      type: "scatter", mode: "lines", x, y, text, hovertemplate: "%{text}<extra></extra>",
+      name: `best ${first === 1 ? "" : `${first}-`}${end} (RMSE ${cost[start].toPrecision(3)}-${cost[end - 1].toPrecision(3)})`,
+      line: { color: band.color, width: band.width }, opacity: band.opacity, connectgaps: false,
+    });
+    start = end;
+  });
+  traces.reverse(); // the worst band first: the best is drawn on top
+  const c = chartColors();
+  const shapes = axes.map((a, j) => ({ type: "line", xref: "x", yref: "y", x0: j, x1: j, y0: 0, y1: 1,
+    line: { color: c.ink, width: 1 }, layer: "below" }));
+  const annotations = [];
+  axes.forEach((a, j) => {
+    const f = a.format || ((v) => Number(v).toPrecision(3));
+    annotations.push({ x: j, y: 1, xref: "x", yref: "y", yanchor: "bottom", text: f(ranges[j][1]), showarrow: false, font: { size: 10 } },
+      { x: j, y: 0, xref: "x", yref: "y", yanchor: "top", text: f(ranges[j][0]), showarrow: false, font: { size: 10 } });
+  });
+  const layout = {
+    ...themed(), margin: { l: 30, r: 30, t: 24, b: 70 }, shapes, annotations, hovermode: "closest",
+    showlegend: true, legend: { orientation: "h", x: 0, y: 1.02, yanchor: "bottom", font: { size: 10 }, traceorder: "reversed" },
+    // a few axes: whole names at -30 deg; many: shortened, steeper (no label on its neighbour)
+    xaxis: { tickvals: axes.map((a, j) => j), ticktext: axes.map((a) => (k <= 10 ? a.name : shortLabel(a.name, 14))),
+      tickangle: k <= 10 ? -30 : -60, automargin: true,
+      range: [-0.4, k - 0.6], showgrid: false, zeroline: false, fixedrange: true, ...{ linecolor: c.grid } },
+    yaxis: { range: [-0.1, 1.1], visible: false, fixedrange: true },
+  };
+  layout.margin.t = 44;
+  return { traces, layout };
+}
+
+/** A log axis labelled at the powers of ten only (never its minor ticks 2, 5, ...) once the data
+ * span a decade; below a decade Plotly's own ticks (all major) stay. */
+export function logAxis(values, extra = {}) {
+  const pos = values.filter((v) => v > 0 && Number.isFinite(v));
+  const span = pos.length ? Math.log10(Math.max(...pos)) - Math.log10(Math.min(...pos)) : 0;
+  return { type: "log", exponentformat: "power", ...(span >= 1 ? { dtick: 1, minor: { ticks: "outside", showgrid: true } } : {}), ...extra };
+}

@@ -5,6 +5,10 @@
 
 const routes = []; // {parts: ["jobs", ":id"], tab, handler}
 let onTab = () => {};
+let onNotFound = null; // (hash) => void: a hash that names no route
+const listeners = new Set(); // (current) => void, after every dispatch
+/** The route last dispatched: {tab, path, params, query (URLSearchParams), hash}, or null. */
+let current = null;
 export const tabModules = {}; // tab name -> module ({init?, onShow?}); app.js shows them
 const tabPlainRoutes = {}; // tab name -> its plain route ("/3d")
 
@@ -67,12 +71,67 @@ export function match(hash) {
   return null;
 }
 
-/** Show what the current hash names (the first registered route when it names nothing). */
+/** True for a hash that names no route on purpose: none at all ("", "#", "#/"). */
+function isHome(hash) {
+  return /^#?\/?$/.test(String(hash || ""));
+}
+
+/** An in-page anchor ("#main", the skip link's), not a route: the id of an element of the page. */
+function isAnchor(hash) {
+  const text = String(hash || "").replace(/^#/, "");
+  return Boolean(text) && !text.startsWith("/") && !match(hash) && document.getElementById(text) !== null;
+}
+
+/** Show what the current hash names: no hash, the first registered route; a hash that names no
+ * route, the not-found page (startRouter's onNotFound) rather than some other view. */
 export function dispatch() {
-  const found = match(location.hash) || (routes.length ? { route: routes[0], params: {}, query: new URLSearchParams() } : null);
-  if (!found) return;
+  const hash = location.hash;
+  if (isAnchor(hash)) return;
+  let found = match(hash);
+  if (!found && isHome(hash) && routes.length) found = { route: routes[0], params: {}, query: new URLSearchParams() };
+  if (!found) {
+    current = { tab: null, path: null, params: {}, query: parseHash(hash).query, hash, notFound: true };
+    if (onNotFound) onNotFound(hash);
+    for (const fn of listeners) fn(current);
+    return;
+  }
+  current = { tab: found.route.tab, path: `/${found.route.parts.join("/")}`, params: found.params, query: found.query, hash };
   onTab(found.route.tab);
   found.route.handler(found.params, found.query);
+  for (const fn of listeners) fn(current);
+}
+
+/** The route last dispatched ({tab, path, params, query, hash}; notFound: true for an unknown
+ * hash), or null before the first dispatch. `query` is a URLSearchParams: the link's own values. */
+export function currentRoute() {
+  return current;
+}
+
+/** The link's query values of the route last dispatched, as a plain object ({} when none). */
+export function routeParams() {
+  return current ? Object.fromEntries(current.query) : {};
+}
+
+/** Call `fn(currentRoute())` after every dispatch; returns a function that stops it. */
+export function onRoute(fn) {
+  listeners.add(fn);
+  return () => listeners.delete(fn);
+}
+
+/** Record a view's state in the URL: `#/path?query` (hashFor), replacing the current history
+ * entry (push: true adds one). Only the tab that is shown writes (a hidden tab's state change
+ * must not rewrite another tab's link); nothing is dispatched: the view already shows it.
+ * Returns the hash written, or null when nothing was written. */
+export function updateRoute(path, query = {}, { push = false } = {}) {
+  const hash = hashFor(path, query);
+  const target = match(hash);
+  if (target && document.body.dataset.tab && target.route.tab !== document.body.dataset.tab) return null;
+  if (location.hash !== hash) {
+    if (push) history.pushState(null, "", hash);
+    else history.replaceState(null, "", hash);
+  }
+  if (target) current = { tab: target.route.tab, path: `/${target.route.parts.join("/")}`, params: target.params, query: target.query, hash };
+  return hash;
 }
 
 /** Go to a hash: a new history entry (replace: rewrite the current one, no new entry). */
@@ -85,8 +144,10 @@ export function navigate(hash, { replace = false } = {}) {
   location.hash = hash; // fires hashchange -> dispatch
 }
 
-/** Start listening; `showTab(name)` is called with the tab of every route reached. */
-export function startRouter(showTab) {
+/** Start listening; `showTab(name)` is called with the tab of every route reached,
+ * `notFound(hash)` (optional) for a hash that names no route. */
+export function startRouter(showTab, notFound = null) {
   onTab = showTab;
+  onNotFound = notFound;
   window.addEventListener("hashchange", dispatch);
 }

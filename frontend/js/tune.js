@@ -6,7 +6,7 @@ import { bus, catalog, jobs, sortedJobs, jobTitle, profileByName, pidPresetFor, 
 import { OptionsForm, fillProfileSelect } from "./options-form.js";
 import { h, $, fmt, debounce, download, median, icon, ACTIVE_STATUSES } from "./util.js";
 import { tuneFigure, rotorFigure, robustnessFigure, observeChart, PLOT_CONFIG, SOURCE_STYLES } from "./plots.js";
-import { route, navigate, hashFor } from "./router.js";
+import { route, navigate, updateRoute } from "./router.js";
 
 const GROUP_TITLES = {
   gains: "Gains K",
@@ -54,6 +54,198 @@ function holdRanges(layout, shown) {
     const range = /^[xy]axis\d*$/.test(key) && shown?.[key]?.range;
     if (range) Object.assign(layout[key], { autorange: false, range: [...range] });
   }
+}
+
+// ------------------------------------------------------------ the Tune grid's fit to its width
+const NARROW_PX = 640; // below: a phone's grid (row titles on the left column only, no toolbar)
+const NARROW_ROW_TITLES = ["angle [rad]", "error [rad]", "input [N]"];
+
+/** The Tune grid laid out for a chart `width` px wide: the y titles clear of the tick labels
+ * (standoff, gaps wide enough for both), the toolbar in a right margin of its own (vertical,
+ * never over a panel title) or, on a phone, none. Edits `layout` in place; returns the config. */
+export function fitTuneLayout(layout, width, config = PLOT_CONFIG) {
+  const narrow = width > 0 && width < NARROW_PX;
+  layout.margin = narrow ? { l: 50, r: 10, t: 24, b: 36 } : { l: 62, r: 34, t: 26, b: 40 };
+  layout.grid = { ...layout.grid, xgap: narrow ? 0.3 : 0.24, ygap: narrow ? 0.2 : 0.16 };
+  layout.modebar = { orientation: "v" };
+  for (const key of Object.keys(layout)) {
+    const m = /^([xy])axis(\d*)$/.exec(key);
+    if (!m) continue;
+    const index = Number(m[2] || 1) - 1;
+    const [row, col] = [Math.floor(index / 3), index % 3];
+    const ax = layout[key];
+    if (m[1] === "x") {
+      if (narrow) Object.assign(ax, { nticks: 4, tickfont: { size: 9 } });
+      continue;
+    }
+    if (narrow) {
+      Object.assign(ax, { nticks: 5, tickfont: { size: 9 } });
+      ax.title = col === 0 ? { text: NARROW_ROW_TITLES[row], standoff: 4, font: { size: 10 } } : undefined;
+    } else if (ax.title) {
+      ax.title = { ...ax.title, standoff: 6 };
+    }
+  }
+  return narrow ? { ...config, displayModeBar: false } : config;
+}
+
+/** Each panel's y range from the fuzzy run (and the reference) alone when an overlay would flatten
+ * it (the PID's 100 N spike beside a fuzzy u2 of a few N): the overlay is clipped at the panel's
+ * edge and the panel says so. Edits `layout` in place. */
+export function fitOverlays(traces, layout) {
+  const extent = (ys) => {
+    let lo = Infinity; let hi = -Infinity;
+    for (const v of ys || []) if (v !== null && Number.isFinite(v)) { if (v < lo) lo = v; if (v > hi) hi = v; }
+    return lo <= hi ? [lo, hi] : null;
+  };
+  const panels = new Map(); // yaxis id -> {own: [lo, hi], others: [{lo, hi, name}]}
+  for (const t of traces) {
+    const id = t.yaxis || "y";
+    const e = extent(t.y);
+    if (!e) continue;
+    const panel = panels.get(id) || { own: null, others: [] };
+    if (t.legendgroup === "a" || t.legendgroup === "ref") {
+      panel.own = panel.own ? [Math.min(panel.own[0], e[0]), Math.max(panel.own[1], e[1])] : e;
+    } else panel.others.push({ lo: e[0], hi: e[1], name: t.name, group: t.legendgroup });
+    panels.set(id, panel);
+  }
+  const clipped = [];
+  for (const [id, { own, others }] of panels) {
+    if (!own || !others.length) continue;
+    const span = Math.max(own[1] - own[0], 1e-9);
+    const lo = Math.min(...others.map((o) => o.lo));
+    const hi = Math.max(...others.map((o) => o.hi));
+    if (lo >= own[0] - 0.5 * span && hi <= own[1] + 0.5 * span) continue; // they fit together
+    const pad = 0.08 * span;
+    const key = `yaxis${id.slice(1)}`;
+    layout[key] = { ...layout[key], autorange: false, range: [own[0] - pad, own[1] + pad] };
+    const peak = Math.abs(hi) > Math.abs(lo) ? hi : lo;
+    const who = others.filter((o) => o.hi > own[1] + pad || o.lo < own[0] - pad).map((o) => (o.group === "pid" ? "PID" : "B"));
+    clipped.push(id);
+    layout.annotations.push({
+      text: `${[...new Set(who)].join(", ")} clipped (peak ${fmt(peak, 3)})`, showarrow: false,
+      xref: `x${id.slice(1)} domain`, yref: `${id} domain`, x: 1, y: 1, xanchor: "right", yanchor: "top",
+      font: { size: 9 }, bgcolor: "rgba(128,128,128,0.18)", name: "clip-note",
+    });
+  }
+  return clipped;
+}
+
+/** The rotor panel with every controller on screen: A's demanded and applied thrust, then each
+ * overlay's applied thrust (its own colour and dash). A's four traces come first. */
+export function rotorsOfAll(sources, width = 0) {
+  const figure = rotorFigure(sources[0].result);
+  for (const t of figure.traces) t.legendgroup = "a";
+  const narrow = width > 0 && width < NARROW_PX;
+  for (const src of sources.slice(1)) {
+    const style = SOURCE_STYLES[src.key];
+    const r = src.result;
+    [["F_f", ""], ["F_b", "2"]].forEach(([key, n]) => {
+      figure.traces.push({
+        type: "scatter", mode: "lines", x: r.time || [], y: r.series?.[key] || [], xaxis: `x${n}`, yaxis: `y${n}`,
+        name: `${src.label || style.label} applied`, legendgroup: src.key,
+        line: { color: style.color, dash: style.dash, width: 1.5 },
+        hovertemplate: `${key} applied %{y:.4g} N at t=%{x:.2f} s<extra>${src.label || style.label}</extra>`,
+      });
+    });
+  }
+  // the key: A's lines, the limits, the overlays; on a phone one group a line
+  const limits = sources[0].result?.actuators?.limits;
+  const groups = [
+    `${sources.length > 1 ? `<span style="color:${SOURCE_STYLES.a.color}">A</span>: ` : ""}dotted: demanded · solid: applied`,
+    limits ? `<span style="color:#B2182B">dashed: the limits ${fmt(limits[0], 3)} .. ${fmt(limits[1], 3)} N</span>` : "no rotor limits",
+  ];
+  const overlays = sources.slice(1).map((src) => `<span style="color:${SOURCE_STYLES[src.key].color}">${src.key === "pid" ? "PID" : "B"} (${SOURCE_STYLES[src.key].dash})</span>`);
+  if (overlays.length) groups.push(`${overlays.join(", ")}: applied`);
+  const key = figure.layout.annotations.at(-1);
+  key.text = narrow ? groups.join("<br>") : groups.join(" · ");
+  const lines = narrow ? groups.length : 1;
+  key.yshift = 20; // above the panel titles; the top margin holds every line of it
+  figure.layout.margin = { ...figure.layout.margin, t: Math.max(40, 26 + 15 * lines), ...(narrow ? { l: 44, r: 8 } : {}) };
+  fitOverlays(figure.traces, figure.layout); // the PID's spike does not flatten A's thrust either
+  return figure;
+}
+
+/** While a parameter moves: redraw the fuzzy run's lines (and the references, which follow it:
+ * θ_d comes from the roll and yaw loops) in place (their SVG paths, on the axes
+ * held as they are), without Plotly's full redraw of nine panels. gd.data follows, so what is
+ * read back is what is drawn; hover catches up on the settle's full redraw. False when the
+ * chart is not in a state to do it (the caller then redraws with Plotly.react). */
+function redrawLinesInPlace(gd, traces) {
+  const full = gd._fullLayout;
+  if (!full || !gd.data || gd.data.length !== traces.length) return false;
+  const groups = new Map();
+  for (const g of gd.querySelectorAll(".scatterlayer g.trace")) {
+    const index = g.__data__?.[0]?.trace?.index;
+    if (index !== undefined) groups.set(index, g);
+  }
+  const jobs = [];
+  for (let i = 0; i < traces.length; i++) {
+    const t = traces[i];
+    if (t.legendgroup !== "a" && t.legendgroup !== "ref") continue; // the reference: θ_d follows the run
+    const old = gd.data[i];
+    if (old.legendgroup !== t.legendgroup || old.xaxis !== t.xaxis || old.yaxis !== t.yaxis) return false;
+    const path = groups.get(i)?.querySelector("path.js-line");
+    const xa = full[`xaxis${t.xaxis.slice(1)}`];
+    const ya = full[`yaxis${t.yaxis.slice(1)}`];
+    if (!path || !xa?.c2p || !ya?.c2p || xa.type !== "linear" || ya.type !== "linear") return false;
+    jobs.push({ i, t, path, xa, ya });
+  }
+  for (const { i, t, path, xa, ya } of jobs) {
+    let d = "";
+    let pen = "M";
+    const { x, y } = t;
+    for (let k = 0; k < x.length; k++) {
+      const v = y[k];
+      if (v === null || v === undefined || !Number.isFinite(v)) { pen = "M"; continue; }
+      const px = xa.c2p(x[k]);
+      const py = ya.c2p(v);
+      d += `${pen}${px.toFixed(1)},${Math.max(-1e5, Math.min(1e5, py)).toFixed(1)}`;
+      pen = "L";
+    }
+    path.setAttribute("d", d || "M0,0");
+    gd.data[i].x = x;
+    gd.data[i].y = y;
+  }
+  return jobs.length > 0;
+}
+
+/** A parameter's three ranges: {table4, wide (the slider), limits (the box)}. */
+function rangesOf(spec) {
+  return { table4: spec.table4, wide: spec.wide, limits: spec.limits };
+}
+
+function mostCommon(list) {
+  const counts = new Map();
+  for (const item of list) counts.set(JSON.stringify(item), (counts.get(JSON.stringify(item)) || 0) + 1);
+  return JSON.parse([...counts].sort((x, y) => y[1] - x[1])[0][0]);
+}
+
+/** "Table 4 [0, 200] (the band) · slider [0, 200] · box [0, 1000]"; with `common`, only the parts
+ * that differ from it ("" when none does). */
+function rangeText(r, common = null) {
+  const same = (key) => common && common[key][0] === r[key][0] && common[key][1] === r[key][1];
+  const parts = [];
+  if (!same("table4")) parts.push(`Table 4 [${r.table4[0]}, ${r.table4[1]}]${common ? "" : " (the band)"}`);
+  if (!same("wide")) parts.push(`slider [${r.wide[0]}, ${r.wide[1]}]`);
+  if (!same("limits")) parts.push(`box [${r.limits[0]}, ${r.limits[1]}]`);
+  return parts.join(" · ");
+}
+
+/** A select shows its choice whole: the chosen option's full text as the select's title, and the
+ * select may take the row's width (a long label is not cut at a fixed width). */
+function showWhole(select) {
+  const sync = () => {
+    const option = select.selectedOptions[0];
+    const text = option?.textContent.trim() || "";
+    select.title = option?.title && !option.title.startsWith(text) ? `${text}: ${option.title}` : option?.title || text;
+  };
+  select.style.minWidth = "0";
+  select.style.maxWidth = "100%";
+  select.style.textOverflow = "ellipsis";
+  select.addEventListener("change", sync);
+  new MutationObserver(sync).observe(select, { childList: true, subtree: true });
+  sync();
+  return sync;
 }
 
 /** Jobs that have stopped (completed, cancelled, failed, interrupted) with a best parameter set. */
@@ -128,10 +320,11 @@ export class TuneTab {
     this.buildExport();
     $("#t-scenario").addEventListener("change", () => { this.describeScenario(); this.contextChanged(); });
     $("#t-robustness").addEventListener("click", () => this.sweep());
-    $("#t-pid").addEventListener("change", () => this.change());
+    $("#t-pid").addEventListener("change", () => { this.change(); this.recordRoute(); });
     $("#t-compare").addEventListener("change", () => this.compareChanged());
     $("#t-snapshot").addEventListener("click", () => this.pin());
     $("#t-3d").addEventListener("click", () => this.showIn3D());
+    this.selectTitles = ["#t-preset", "#t-job", "#t-profile", "#t-scenario", "#t-compare"].map((sel) => showWhole($(sel)));
     bus.on("jobs", () => { this.renderJobChoices(); this.renderExport(); });
     bus.on("theme", () => { if (this.results) this.draw(); });
     observeChart(this.plot);
@@ -142,27 +335,70 @@ export class TuneTab {
     this.renderMetrics();
   }
 
-  /** #/tune?job=12&scenario=disturbance&profile=rig&preset=helitune_de: open what the link names. */
+  /** #/tune?job=12&scenario=disturbance&profile=rig&preset=helitune_de&pid=1&compare=preset:X:
+   * open what the link names. What the link says wins over what a job or preset brings with it
+   * (`job=1&profile=rig` opens job 1's best on the rig profile). */
   async fromRoute(query) {
     const job = Number(query.get("job"));
-    const preset = catalog.presets.fuzzy.find((p) => p.name === query.get("preset"));
+    const presetName = query.get("preset");
+    const preset = catalog.presets.fuzzy.find((p) => p.name === presetName);
     const scenario = query.get("scenario");
     const profile = query.get("profile");
-    if (profile && catalog.profiles.some((p) => p.name === profile)) this.setProfile(profile);
-    if (preset) { this.clearErrors(); this.loadPreset(preset); }
-    if (Number.isInteger(job) && job > 0 && job !== this.loadedJob) await this.loadJob(job, { scenario });
-    else if (scenario && catalog.scenarios.some((s) => s.name === scenario)) $("#t-scenario").value = scenario;
-    this.describeScenario();
-    if (scenario && !catalog.scenarios.some((s) => s.name === scenario)) {
-      this.showErrors([`scenario "${scenario}" in the link is not one of ${catalog.scenarios.map((s) => s.name).join(", ")}.`]);
+    const knownScenario = scenario && catalog.scenarios.some((s) => s.name === scenario);
+    const knownProfile = profile && catalog.profiles.some((p) => p.name === profile);
+    const problems = [];
+    this.applyingRoute = true;
+    try {
+      if (preset && !(job > 0)) { this.clearErrors(); this.loadPreset(preset); }
+      if (Number.isInteger(job) && job > 0 && job !== this.loadedJob) await this.loadJob(job, { scenario });
+      if (knownProfile) this.setProfile(profile); // the link's profile over the job's or the preset's
+      if (knownScenario) $("#t-scenario").value = scenario;
+      if (query.has("pid")) $("#t-pid").checked = query.get("pid") === "1";
+      if (query.has("compare")) this.setCompare(query.get("compare"), problems);
+    } finally {
+      this.applyingRoute = false;
     }
-    if (query.toString()) this.contextChanged();
+    this.describeScenario();
+    if (profile && !knownProfile) {
+      problems.push(`profile "${profile}" in the link is not one of ${catalog.profiles.map((p) => p.name).join(", ")}.`);
+    }
+    if (presetName && !preset) {
+      problems.push(`preset "${presetName}" in the link is not one of ${catalog.presets.fuzzy.map((p) => p.name).join(", ")}.`);
+    }
+    if (scenario && !knownScenario) {
+      problems.push(`scenario "${scenario}" in the link is not one of ${catalog.scenarios.map((s) => s.name).join(", ")}.`);
+    }
+    if (problems.length) this.showErrors(problems);
+    if (query.toString()) this.contextChanged(); // and records the state the link opened
   }
 
-  /** Record what is loaded in the URL (no new history entry: the load was the step). */
+  /** The comparison a link names ("preset:NAME", "job:ID"; "" none); a bad one is named. */
+  setCompare(value, problems = []) {
+    const select = $("#t-compare");
+    const ok = !value || (/^preset:/.test(value) && catalog.presets.fuzzy.some((p) => `preset:${p.name}` === value))
+      || /^job:[1-9]\d*$/.test(value);
+    if (!ok) { problems.push(`compare "${value}" in the link is neither a preset ("preset:NAME") nor a job ("job:ID").`); return; }
+    if (value && ![...select.options].some((o) => o.value === value)) {
+      select.append(h("option", { value }, value.startsWith("job:") ? `job #${value.slice(4)}` : `preset ${value.slice(7)}`));
+    }
+    select.value = value;
+    this.setCompareB(value);
+  }
+
+  /** Record what Tune shows in the URL (no new history entry: the change was the step): the job
+   * or preset loaded, profile, scenario, overlays. A pinned set has no name a link could carry. */
   recordRoute() {
-    if (document.body.dataset.tab !== "tune") return;
-    navigate(hashFor("tune", { job: this.loadedJob, scenario: $("#t-scenario").value, profile: $("#t-profile").value }), { replace: true });
+    for (const sync of this.selectTitles || []) sync();
+    if (this.applyingRoute || document.body.dataset.tab !== "tune") return;
+    const compare = $("#t-compare").value;
+    updateRoute("/tune", {
+      job: this.loadedJob || undefined,
+      preset: this.loadedJob ? undefined : this.loadedPreset || undefined,
+      profile: $("#t-profile").value,
+      scenario: $("#t-scenario").value,
+      pid: $("#t-pid").checked ? 1 : undefined,
+      compare: compare && compare !== "pinned" ? compare : undefined,
+    });
   }
 
   /** Start the model options from a profile (edits of options it does not set stay). */
@@ -223,16 +459,23 @@ export class TuneTab {
       if (!byGroup.has(spec.group)) byGroup.set(spec.group, []);
       byGroup.get(spec.group).push(spec);
     }
-    const fieldsets = [];
+    // The ranges are said once: a legend for the whole form, a line per group with the ranges
+    // most of its parameters share, and under a slider only what differs from its group's line.
+    const fieldsets = [h("p", { class: "hint param-legend", id: "param-legend" },
+      "Each slider's band marks the parameter's Table 4 range; the box beside it takes any value " +
+      "in its allowed range, beyond the slider's too (a value outside Table 4 is starred).")];
     for (const [group, specs] of byGroup) {
-      const rows = specs.map((spec) => this.buildRow(spec));
+      const common = mostCommon(specs.map(rangesOf));
+      const noteId = `group-bounds-${group}`;
+      const rows = specs.map((spec) => this.buildRow(spec, common, noteId));
       fieldsets.push(h("fieldset", { class: "param-group", id: `group-${group}` },
-        h("legend", {}, GROUP_TITLES[group] || group), rows));
+        h("legend", {}, GROUP_TITLES[group] || group),
+        h("p", { class: "hint param-bounds group-bounds", id: noteId }, rangeText(common)), rows));
     }
     container.replaceChildren(...fieldsets);
   }
 
-  buildRow(spec) {
+  buildRow(spec, common = null, groupNoteId = null) {
     const { name } = spec;
     const [wlo, whi] = spec.wide;
     const [tlo, thi] = spec.table4;
@@ -258,9 +501,12 @@ export class TuneTab {
     const row = h("div", { class: "param-row", id: `p-row-${name}` },
       h("label", { for: number.id, id: labelId, class: "param-label", title: name }, prettyName(name)),
       slider, number,
-      h("p", { class: "param-bounds hint", id: boundsId },
-        `Table 4 [${tlo}, ${thi}] (band on the slider); slider [${wlo}, ${whi}]; allowed [${llo}, ${lhi}]`),
+      h("p", { class: "param-bounds hint", id: boundsId, title: rangeText(rangesOf(spec)) },
+        rangeText(rangesOf(spec), common)),
       err);
+    if (groupNoteId) { // the group's line describes the ranges this row shares with it
+      for (const el of [slider, number]) el.setAttribute("aria-describedby", `${groupNoteId} ${boundsId} ${errId}`);
+    }
     slider.addEventListener("input", () => {
       const v = Number(slider.value);
       number.value = v;
@@ -295,12 +541,14 @@ export class TuneTab {
 
   markOutside(name) {
     const { spec, row } = this.rows.get(name);
+    const bounds = row.querySelector(".param-bounds");
     const v = this.params[name];
     const [tlo, thi] = spec.table4;
     const [wlo, whi] = spec.wide;
     row.classList.toggle("outside-t4", v < tlo || v > thi);
     row.classList.toggle("outside-wide", v < wlo || v > whi);
     row.dataset.note = v > whi ? "beyond the slider" : (v < tlo || v > thi ? "outside Table 4" : "");
+    if (bounds) bounds.hidden = !bounds.textContent && !row.dataset.note; // nothing of its own to say
   }
 
   setParams(values, source) {
@@ -362,7 +610,9 @@ export class TuneTab {
     const current = select.value;
     const opts = [h("option", { value: "" }, "nothing")];
     if (this.pinned) opts.push(h("option", { value: "pinned" }, `pinned set (${this.pinned.source})`));
-    for (const p of catalog.presets.fuzzy) opts.push(h("option", { value: `preset:${p.name}` }, `preset ${p.label}`));
+    for (const p of catalog.presets.fuzzy) {
+      opts.push(h("option", { value: `preset:${p.name}`, title: `preset ${p.label}: ${p.description}` }, `preset ${p.label}`));
+    }
     for (const j of finishedWithParams()) {
       opts.push(h("option", { value: `job:${j.id}` }, `job #${j.id} ${jobTitle(j)}`));
     }
@@ -454,17 +704,22 @@ export class TuneTab {
   }
 
   compareChanged() {
-    const v = $("#t-compare").value;
+    this.setCompareB($("#t-compare").value);
+    this.change();
+    this.recordRoute();
+  }
+
+  setCompareB(v) {
     if (!v) this.compareB = null;
     else if (v === "pinned") this.compareB = { label: `B: pinned (${this.pinned.source})`, body: { params: this.pinned.params }, key: `pinned:${JSON.stringify(this.pinned.params)}` };
     else if (v.startsWith("preset:")) this.compareB = { label: `B: preset ${v.slice(7)}`, body: { preset: v.slice(7) }, key: v };
     else if (v.startsWith("job:")) this.compareB = { label: `B: job #${v.slice(4)}`, body: { job_id: Number(v.slice(4)) }, key: v };
-    this.change();
   }
 
   contextChanged() {
     this.cache.clear();
     this.change();
+    this.recordRoute();
   }
 
   // ------------------------------------------------------------ export (C sources)
@@ -701,23 +956,36 @@ export class TuneTab {
     }
   }
 
-  /** moving: the axes keep their ranges (no autorange, the costly part of a redraw) and the
-   * rotor panel waits for settle(). */
+  /** moving: the axes keep their ranges (no autorange, the costly part of a redraw), only the
+   * fuzzy run's lines are redrawn (in place, redrawLinesInPlace) and the rotor panel waits for
+   * settle(). Otherwise a full Plotly.react, laid out for the chart's width. */
   async draw({ moving = false } = {}) {
     const { a, pid, b } = this.results;
     const sources = [{ key: "a", result: a, label: `Fuzzy: ${this.source || "current"}` }];
     if (pid) sources.push({ key: "pid", result: pid });
     if (b) sources.push({ key: "b", result: b, label: this.compareB.label });
     this.renderMetrics(sources);
+    for (const sync of this.selectTitles || []) sync(); // a choice set by code shows its whole text too
     const { traces, layout } = tuneFigure(sources);
-    if (moving) holdRanges(layout, this.plot.layout);
-    await window.Plotly.react(this.plot, traces, layout, PLOT_CONFIG);
-    this.plot.dataset.held = String(moving);
     $("#tune-plot-empty").hidden = true;
+    if (moving && this.fastMoves && redrawLinesInPlace(this.plot, traces)) {
+      this.plot.dataset.held = "true";
+      timing.inPlace = (timing.inPlace || 0) + 1;
+      return;
+    }
+    const config = fitTuneLayout(layout, this.plot.clientWidth);
+    this.plot.dataset.clipped = fitOverlays(traces, layout).join(",");
+    if (moving) holdRanges(layout, this.plot.layout);
+    await window.Plotly.react(this.plot, traces, layout, config);
+    this.plot.dataset.held = String(moving);
+    this.plot.dataset.narrow = String(config.displayModeBar === false);
     if (moving) return;
-    const rotors = rotorFigure(a);
-    await window.Plotly.react(this.rotorPlot, rotors.traces, rotors.layout, PLOT_CONFIG);
+    const rotors = rotorsOfAll(sources, this.rotorPlot.clientWidth);
+    const narrowRotors = this.rotorPlot.clientWidth > 0 && this.rotorPlot.clientWidth < NARROW_PX;
+    await window.Plotly.react(this.rotorPlot, rotors.traces, rotors.layout,
+      narrowRotors ? { ...PLOT_CONFIG, displayModeBar: false } : PLOT_CONFIG);
     this.rotorPlot.dataset.limits = a.actuators?.limits ? a.actuators.limits.join(",") : "";
+    this.rotorPlot.dataset.sources = sources.map((src) => src.key).join(",");
   }
 
   renderMetrics(sources = []) {
@@ -749,16 +1017,34 @@ export class TuneTab {
       h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Controller"), h("th", { scope: "col", class: "num" }, "RMSE [rad]"),
         h("th", { scope: "col" }, "Rotors"), h("th", { scope: "col", class: "num" }, "IACS"), h("th", { scope: "col" }, "Run"))),
       h("tbody", {}, rows));
-    box.replaceChildren(table);
+    box.replaceChildren(table, ...[this.rotorInfo(sources)].filter(Boolean));
     box.dataset.rmse = sources[0].result.rmse;
   }
 
-  /** The rotor demand beside the rig's rotors, next to the RMSE. */
+  /** The rotor demand beside the rig's rotors, next to the RMSE. A warning (amber, the symbol)
+   * only where it means something: a profile with rotor limits. Without them (the paper model)
+   * the comparison with the rig's rotors is information, said so under the table. */
   rotorCell(actuators) {
     const note = rotorNote(actuators);
     if (!note) return h("td", { class: "metric-rotors muted" }, "—");
-    return h("td", { class: `metric-rotors rotor-note${note.exceeds ? " warn" : ""}`, dataset: { exceeds: String(note.exceeds) } },
-      note.exceeds ? [icon("warn"), ` ${note.text}`] : note.text);
+    const limited = Boolean(actuators.limits);
+    const warn = note.exceeds && limited;
+    return h("td", {
+      class: `metric-rotors rotor-note${warn ? " warn" : ""}`,
+      dataset: { exceeds: String(note.exceeds), informational: String(!limited) },
+      title: limited ? undefined : "For information: this profile has no rotor limits, so nothing is held at them",
+    }, warn ? [icon("warn"), ` ${note.text}`] : note.text);
+  }
+
+  /** Under the table, once: what the Rotors column means on a profile without rotor limits. */
+  rotorInfo(sources) {
+    const rig = rigRotors();
+    const free = sources.some((s) => s.result.actuators && !s.result.actuators.limits);
+    if (!rig || !free) return null;
+    const profile = profileByName($("#t-profile").value);
+    return h("p", { id: "t-rotor-info", class: "muted small" },
+      `For information: the ${profile?.label || "chosen"} profile has no rotor limits; the Rotors column compares each run's ` +
+      `peak demand with the ${rig.label}'s ${fmt(rig.limit, 3)} N (choose that profile to fly within them).`);
   }
 
   /** What the 3D view should show: the same source, scenario, profile and options. */

@@ -117,8 +117,9 @@ export function download(filename, text, type = "application/json") {
   setTimeout(() => URL.revokeObjectURL(url), 1000);
 }
 
-// A colour-blind-safe palette (Okabe-Ito) plus dash styles, so overlays differ in more than colour.
-export const PALETTE = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442"];
+// A colour-blind-safe palette (Okabe-Ito, its black a grey so that it shows on both themes) plus
+// dash styles, so overlays differ in more than colour.
+export const PALETTE = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#999999", "#F0E442"];
 export const DASHES = ["solid", "dash", "dot", "dashdot", "longdash", "longdashdot"];
 export const SYMBOLS = ["circle", "square", "diamond", "triangle-up", "x", "cross", "star", "triangle-down"];
 
@@ -132,13 +133,14 @@ export function median(values) {
 /**
  * Read a number field: {value} (undefined when left empty) or {error}. An unparsable entry is
  * an error, never another value (a number input reports "1e" as badInput with value "").
+ * `required`: an empty field is an error too ("enter a number"), never a silent default.
  * @param {HTMLInputElement} input
- * @param {{name: string, integer?: boolean, min?: number, max?: number}} rule
+ * @param {{name: string, integer?: boolean, min?: number, max?: number, required?: boolean}} rule
  */
-export function readNumberField(input, { name, integer = false, min, max }) {
+export function readNumberField(input, { name, integer = false, min, max, required = false }) {
   const raw = input.value.trim();
-  if (input.validity?.badInput) return { error: `${name}: not a number` };
-  if (raw === "") return { value: undefined };
+  if (input.validity?.badInput) return { error: `${name}: not a number; enter a number${integer ? " (a whole number)" : ""}` };
+  if (raw === "") return required ? { error: `${name}: required; enter a ${integer ? "whole number" : "number"}` } : { value: undefined };
   const value = Number(raw);
   if (!Number.isFinite(value)) return { error: `${name}: not a number (${JSON.stringify(raw)})` };
   if (integer && !Number.isInteger(value)) return { error: `${name}: must be a whole number, got ${raw}` };

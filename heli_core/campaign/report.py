@@ -14,7 +14,8 @@
     fig8_rmse_evolution.html    Fig. 8: median (and mean) best-so-far RMSE per iteration, log y
     robustness_<scenario>.html  Figs. 4-7: best MPSO and best PSO beside the PID baseline
     report.md, report.html      our numbers beside the paper's, and what holds (report.html is
-                                self-contained: plotly.js and every figure inline)
+                                self-contained, at most 2 MB: one copy of plotly.js and every
+                                figure inline, packed; see _html)
 
 ``render_report(config, runs)`` computes the same without touching the disk (the service
 renders through it). A claim "holds" only when its test is significant at the run count
@@ -24,7 +25,9 @@ The paper's numbers appear here only as the labelled "paper" columns of the repo
 
 from __future__ import annotations
 
+import base64
 import csv
+import gzip
 import html
 import json
 import math
@@ -46,7 +49,9 @@ from . import stats
 from .config import CampaignConfig, CampaignConfigError
 from .runner import load_config, load_runs, write_json_atomic
 
-REPORT_TRACE_POINTS = 1000  # per trace of the robustness figures: four of them sit in one report.html
+REPORT_TRACE_POINTS = 400  # per trace of the robustness figures: four of them sit in one report.html
+REPORT_DIGITS = 4  # significant digits of every number a report figure plots (its hover shows them)
+REPORT_MAX_BYTES = 2_000_000  # report.html, every figure and plotly.js included (tests/campaign/test_report_size.py)
 STEP_TOLERANCE = 1e-3  # docs/PAPER.md: a best whose cost moves more than this at dt/2 is a bad one
 
 # The paper's values, shown only as the report's "paper" columns (section 5, 5.1).
@@ -220,9 +225,18 @@ def fig8(config: CampaignConfig, tables: dict[str, Any]) -> go.Figure:
         fig.add_trace(go.Scatter(x=it, y=curves["mean"], name=f"{label(alg)} mean", legendgroup=alg,
                                  line={"color": _color(k), "dash": "dot"}, visible="legendonly"))
     fig.update_layout(title=f"RMSE evolution (best so far), {config.population} x {config.iterations}, "
-                            f"{config.runs} runs", xaxis_title="iteration", yaxis_title="best RMSE so far",
+                            f"{config.runs} runs", xaxis_title="iteration", yaxis_title=cost_axis_title(config),
                       yaxis_type="log", height=600)
     return fig
+
+
+def cost_axis_title(config: CampaignConfig, what: str = "best cost so far") -> str:
+    """The y title of a cost axis, with its unit: RMSE is in rad; with an effort weight the cost
+    adds lambda IACS / T (in N^2 s / s), so the title says what J is instead of one unit."""
+    weight = float(getattr(config.cost, "effort_weight", 0.0) or 0.0)
+    if weight:
+        return f"{what} J = RMSE [rad] + {weight:g} IACS / T"
+    return f"{what} J = RMSE [rad]"
 
 
 def _color(k: int) -> str:
@@ -540,10 +554,184 @@ def _inline_html(text: str) -> str:
     return re.sub(r"\[(.+?)\]\((.+?)\)", r'<a href="\2">\1</a>', text)
 
 
+# The report is one file that opens anywhere, offline: plotly.js (4.8 MB as shipped) is inline
+# once, gzipped and written in basE91 (a printable alphabet without '<', so it cannot end its
+# <script> element: 1.23 bytes per byte against base64's 1.33); the figures' JSON too, their
+# traces thinned (REPORT_TRACE_POINTS) and every number cut to REPORT_DIGITS significant digits.
+# A small script unpacks both with the browser's DecompressionStream, runs plotly.js and draws
+# each figure into its <div>.
+_B91 = "".join(chr(c) for c in range(0x21, 0x7F) if chr(c) not in '<"\\')
+assert len(_B91) == 91
+
+
+def b91encode(data: bytes) -> str:
+    """basE91 (Joachim Henke's scheme) over _B91: 13 or 14 bits per two characters."""
+    out: list[str] = []
+    b = n = 0
+    for byte in data:
+        b |= byte << n
+        n += 8
+        if n > 13:
+            v = b & 8191
+            if v > 88:
+                b >>= 13
+                n -= 13
+            else:
+                v = b & 16383
+                b >>= 14
+                n -= 14
+            out.append(_B91[v % 91] + _B91[v // 91])
+    if n:
+        out.append(_B91[b % 91])
+        if n > 7 or b > 90:
+            out.append(_B91[b // 91])
+    return "".join(out)
+
+
+def b91decode(text: str) -> bytes:
+    """The inverse of b91encode (the report's script does the same in JavaScript)."""
+    table = {c: i for i, c in enumerate(_B91)}
+    out = bytearray()
+    v, b, n = -1, 0, 0
+    for ch in text:
+        d = table[ch]
+        if v < 0:
+            v = d
+            continue
+        v += d * 91
+        b |= v << n
+        n += 13 if (v & 8191) > 88 else 14
+        while n > 7:
+            out.append(b & 255)
+            b >>= 8
+            n -= 8
+        v = -1
+    if v >= 0:
+        out.append((b | v << n) & 255)
+    return bytes(out)
+
+
+def _pack(text: str) -> str:
+    return b91encode(gzip.compress(text.encode(), compresslevel=9, mtime=0))
+
+
+def unpack(packed: str) -> str:
+    """A packed payload of report.html back as text (the tests read the figures through it)."""
+    return gzip.decompress(b91decode(packed)).decode()
+
+
+QUANT_LEVELS = 8192  # a packed trace's resolution: 1/8192 of its range (a chart's panel is < 1000 px)
+
+
+def _plain(value: Any) -> Any:
+    """plotly's typed array ({"dtype": "f8", "bdata": base64}, as to_plotly_json gives numpy
+    arrays) as a numpy array; anything else as it is."""
+    if isinstance(value, dict) and set(value) >= {"dtype", "bdata"}:
+        a = np.frombuffer(base64.b64decode(value["bdata"]), dtype=np.dtype(value["dtype"]))
+        return a.reshape(value["shape"]) if value.get("shape") and isinstance(value["shape"], (list, tuple)) else a
+    return value
+
+
+def _short_numbers(value: Any) -> Any:
+    """Every float of a figure's JSON at REPORT_DIGITS significant digits (NaN, inf: null)."""
+    value = _plain(value)
+    if isinstance(value, dict):
+        return {k: _short_numbers(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_short_numbers(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (float, np.floating)):
+        return float(f"{value:.{REPORT_DIGITS}g}") if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def quantize(values: Any) -> dict[str, Any] | None:
+    """A long finite numeric series as {"o": first, "s": step, "d": [integer steps]}: each value
+    on a grid of QUANT_LEVELS over the series' range, as the difference from the one before
+    (small integers, which gzip packs well); None for anything else (kept as it is)."""
+    try:
+        a = np.asarray(_plain(values), dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if a.ndim != 1 or a.size < 16 or not np.all(np.isfinite(a)):
+        return None
+    lo, hi = float(a.min()), float(a.max())
+    step = float(f"{(hi - lo) / QUANT_LEVELS:.3g}") if hi > lo else 1.0
+    q = np.rint((a - a[0]) / step).astype(np.int64)
+    return {"o": float(a[0]), "s": step, "d": np.diff(q, prepend=0).tolist()}
+
+
+def dequantize(packed: dict[str, Any]) -> list[float]:
+    """The series quantize() packed (as the report's script rebuilds it)."""
+    return (packed["o"] + packed["s"] * np.cumsum(packed["d"])).tolist()
+
+
+def figure_json(fig: go.Figure) -> dict[str, Any]:
+    """A figure as plain JSON: its traces' x and y quantized (quantize), every other float at
+    REPORT_DIGITS significant digits (lists, not plotly's base64 typed arrays)."""
+    spec = fig.to_plotly_json()
+    data = []
+    for trace in spec.get("data", []):
+        packed = {k: quantize(trace[k]) for k in ("x", "y") if k in trace}
+        data.append({k: ({"q": packed[k]} if packed.get(k) else _short_numbers(v)) for k, v in trace.items()})
+    return {"data": data, "layout": _short_numbers(spec.get("layout", {}))}
+
+
+def _plotly_js() -> tuple[str, str]:
+    """plotly.js as the plotly package ships it, and its licence banner (kept readable)."""
+    from plotly.offline import get_plotlyjs
+
+    js = get_plotlyjs()
+    banner = js[:js.index("*/") + 2] if js.startswith("/*") else ""
+    return js, banner
+
+
+_UNPACK_JS = """(function () {
+  var A = %s;
+  function b91(s) {
+    var T = {}, i; for (i = 0; i < A.length; i++) T[A.charAt(i)] = i;
+    var out = new Uint8Array(Math.ceil(s.length * 14 / 16) + 2), o = 0, v = -1, b = 0, n = 0, d;
+    for (i = 0; i < s.length; i++) {
+      d = T[s.charAt(i)]; if (d === undefined) continue;
+      if (v < 0) { v = d; continue; }
+      v += d * 91; b |= v << n; n += (v & 8191) > 88 ? 13 : 14;
+      do { out[o++] = b & 255; b >>>= 8; n -= 8; } while (n > 7);
+      v = -1;
+    }
+    if (v + 1) out[o++] = (b | v << n) & 255;
+    return out.subarray(0, o);
+  }
+  function text(id) {
+    var bytes = b91(document.getElementById(id).textContent);
+    return new Response(new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"))).text();
+  }
+  function say(message) {
+    var divs = document.querySelectorAll("div.report-figure");
+    for (var i = 0; i < divs.length; i++) divs[i].textContent = message;
+  }
+  if (typeof DecompressionStream === "undefined") { say("This browser cannot unpack the figures (it has no DecompressionStream)."); return; }
+  Promise.all([text("report-plotly"), text("report-figures")]).then(function (parts) {
+    var s = document.createElement("script"); s.textContent = parts[0]; document.head.appendChild(s);
+    var figures = JSON.parse(parts[1]);
+    function series(p) { var out = new Array(p.d.length), q = 0; for (var i = 0; i < p.d.length; i++) { q += p.d[i]; out[i] = p.o + p.s * q; } return out; }
+    Object.keys(figures).forEach(function (id) {
+      figures[id].data.forEach(function (t) { ["x", "y"].forEach(function (k) { if (t[k] && t[k].q) t[k] = series(t[k].q); }); });
+      Plotly.newPlot(id, figures[id].data, figures[id].layout, {responsive: true, displaylogo: false});
+    });
+    document.body.dataset.figures = String(Object.keys(figures).length);
+  }).catch(function (err) { say("The figures could not be drawn: " + err); });
+})();"""
+
+
 def _html(blocks: list[tuple], title: str) -> str:
-    """One self-contained page: plotly.js inline once, every figure embedded."""
+    """One self-contained page: plotly.js inline once, every figure embedded (both packed)."""
     body = []
-    plotly_included = False
+    figures: dict[str, Any] = {}
     for block in blocks:
         if block[0] == "h":
             body.append(f"<h{block[1]}>{_inline_html(block[2])}</h{block[1]}>")
@@ -557,15 +745,23 @@ def _html(blocks: list[tuple], title: str) -> str:
                            for row in block[2])
             body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
         elif block[0] == "figure":
-            body.append(f"<figure id='{block[1]}'>" + block[2].to_html(
-                full_html=False, include_plotlyjs=not plotly_included, div_id=f"{block[1]}_plot")
-                + f"<figcaption>{_inline_html(block[3])}</figcaption></figure>")
-            plotly_included = True
+            div_id = f"{block[1]}_plot"
+            figures[div_id] = figure_json(block[2])
+            height = int(block[2].layout.height or 450)
+            body.append(f"<figure id='{block[1]}'><div id='{div_id}' class='report-figure' "
+                        f"style='min-height:{height}px'></div>"
+                        f"<figcaption>{_inline_html(block[3])}</figcaption></figure>")
     style = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto;line-height:1.4}"
              "table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid #ccc;"
              "padding:2px 6px;text-align:right}th{background:#f3f3f3}td:first-child{text-align:left}")
+    js, banner = _plotly_js()
+    packed = (f"<script type='application/octet-stream' id='report-plotly'>{_pack(js)}</script>"
+              f"<script type='application/octet-stream' id='report-figures'>"
+              f"{_pack(json.dumps(figures, separators=(',', ':'), allow_nan=False))}</script>"
+              f"<script>{_UNPACK_JS % json.dumps(_B91)}</script>") if figures else ""
+    notice = f"<!-- {banner.strip('/* ').replace('--', '-')} -->" if banner else ""
     return (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n")
+            f"<style>{style}</style>{notice}</head><body>{''.join(body)}{packed}</body></html>\n")
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

@@ -432,11 +432,10 @@ def test_a_jobs_analysis_views_and_exports(page, api, finished):
     open_dashboard(page, f"/jobs/{job['id']}")
     page.wait_for_selector("#analysis-card:not([hidden])")
     page.wait_for_function("() => document.querySelector('#analysis-parcoords').dataset.lines")
-    figure = page.evaluate("""() => { const gd = document.querySelector('#analysis-parcoords');
-        return {labels: gd.data[0].dimensions.map(d => d.label), n: gd.data[0].dimensions[0].values.length,
-                color: gd.data[0].line.color.length}; }""")
-    assert figure["labels"] == [*data["parameters"], "log10 cost"]
-    assert figure["n"] == figure["color"] == data["stored"] > 0
+    figure = page.evaluate("() => { const gd = document.querySelector('#analysis-parcoords');"
+                           " return {axes: gd.dataset.axes.split(','), lines: Number(gd.dataset.lines)}; }")
+    assert len(figure["axes"]) == 7 and figure["axes"][-1] == "RMSE [rad]"  # six parameters by importance, the cost
+    assert set(figure["axes"][:-1]) <= set(data["parameters"]) and figure["lines"] == min(150, data["stored"]) > 0
     # slice: cost against the chosen parameter
     page.select_option("#analysis-slice-param", "K_theta")
     page.wait_for_function("() => document.querySelector('#analysis-slice').layout.xaxis.title.text === 'K_theta'")

@@ -44,11 +44,19 @@ def breaks_step_bound(source: dict) -> bool:
     return options == "refused" or integration_steps(options) > MAX_SIMULATE_STEPS
 
 
+def whole(value):
+    """An integral float (2.0) as the int the service reads it as (backend.validation's
+    integral_floats); anything else unchanged."""
+    if isinstance(value, float) and not isinstance(value, bool) and value.is_integer():
+        return int(value)
+    return value
+
+
 def breaks_solver_cross_check(job: dict) -> bool:
     """The solvers' own cross-checks of a hyperparameter against the population or another one
     (heli_core.optimize.*._check_configuration); absent hyperparameters take their defaults."""
     info = REGISTRY.get(job.get("algorithm"))
-    hp, population = job.get("hyperparameters"), job.get("population")
+    hp, population = job.get("hyperparameters"), whole(job.get("population"))
     if info is None or not isinstance(hp, dict) or not isinstance(population, int):
         return False
     value = info.defaults() | hp
@@ -65,7 +73,7 @@ def breaks_solver_cross_check(job: dict) -> bool:
 def breaks_campaign_rules(campaign: dict) -> bool:
     """A campaign whose population is below an algorithm's min_popsize, or one of whose runs
     breaks a job rule (the solvers' cross-checks, the model options' rules)."""
-    algorithms, population = campaign.get("algorithms"), campaign.get("population")
+    algorithms, population = campaign.get("algorithms"), whole(campaign.get("population"))
     hyperparameters = campaign.get("hyperparameters", {})
     if not isinstance(algorithms, list) or not isinstance(population, int) or not isinstance(hyperparameters, dict):
         return False
