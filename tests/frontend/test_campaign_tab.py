@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+from pathlib import Path
 
 import pytest
 
@@ -130,3 +131,37 @@ def test_cancel_a_running_campaign(page, api):
     ended = wait_until(lambda: (c := api.get(f"api/campaigns/{campaign_id}").json())["active"] == 0 and c, 60,
                        "the runs to stop", interval=0.2)
     assert ended["status"] == "cancelled" and ended["completed"] == 0
+
+
+AXE = Path(__file__).resolve().parent / "axe" / "node_modules" / "axe-core" / "axe.min.js"
+
+
+@pytest.mark.parametrize("theme", ["light", "dark"])
+def test_axe_finds_no_serious_violation_on_a_drawn_campaign(page, api, theme):
+    """The Campaign tab with its box plots and Fig. 8 drawn, in both themes: no serious or critical
+    axe-core violation (the charts' containers held Plotly's focusable toolbar under role="img":
+    nested-interactive)."""
+    from request_support import nest_cost
+
+    assert AXE.exists(), f"{AXE} is missing: run `make setup` (npm ci in tests/frontend/axe)"
+    body = nest_cost({"algorithms": ["pso"], "runs": 2, "iterations": 3, "population": 4, "seed": 21,
+                      "options": dict(SHORT)})
+    response = api.post("api/campaigns", json=body)
+    assert response.status_code == 201, response.text
+    cid = response.json()["id"]
+    wait_until(lambda: api.get(f"api/campaigns/{cid}").json()["status"] == "completed", 180.0,
+               f"campaign {cid} to complete")
+    open_dashboard(page, f"/campaigns/{cid}")
+    page.wait_for_selector(f"#cp-view[data-campaign-id='{cid}'][data-status=completed]")
+    page.wait_for_function("() => Number(document.querySelector('#cp-box').dataset.points) === 2"
+                           " && document.querySelector('#cp-fig8 .scatterlayer .trace') !== null")
+    if page.get_attribute("html", "data-theme") != theme:
+        page.click("#theme-toggle")
+    assert page.get_attribute("html", "data-theme") == theme
+    page.evaluate(AXE.read_text())  # through the devtools protocol: the page's CSP forbids inline scripts
+    result = page.evaluate("""async () => {
+        const r = await axe.run(document, {exclude: [['#viewer-frame']]});
+        return r.violations.filter(v => v.impact === 'serious' || v.impact === 'critical')
+          .map(v => `${v.id} (${v.impact}): ${v.nodes.slice(0, 3).map(n => n.target.join(' ')).join(', ')}`);
+    }""")
+    assert not result, f"{theme} theme, campaign: " + "; ".join(result)
