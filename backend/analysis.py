@@ -11,6 +11,8 @@ the candidate does not have.
 
 from __future__ import annotations
 
+import math
+from datetime import datetime, timezone
 from typing import Any
 
 import numpy as np
@@ -83,8 +85,18 @@ def _csv_value(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
+def _utc(t: Any) -> str:
+    """Epoch seconds as an ISO 8601 UTC time a spreadsheet reads ("" when there is none)."""
+    if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
+        return ""
+    return datetime.fromtimestamp(t, timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
 def history_csv(items: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
     """The convergence history, one row per iteration (booleans as 0/1: mean_is_bound 1 says the
-    row's mean_cost is a lower bound of the population's mean)."""
-    lines = [",".join(columns)] + [",".join(_csv_value(item[c]) for c in columns) for item in items]
-    return "\n".join(lines) + "\n"
+    row's mean_cost is a lower bound of the population's mean), and after ``t`` (epoch seconds)
+    the same instant as ``time_utc`` (ISO 8601), which people read."""
+    header = [c for column in columns for c in ((column, "time_utc") if column == "t" else (column,))]
+    rows = [[v for c in columns for v in ((_csv_value(item[c]), _utc(item[c])) if c == "t" else (_csv_value(item[c]),))]
+            for item in items]
+    return "\n".join([",".join(header)] + [",".join(row) for row in rows]) + "\n"

@@ -56,5 +56,8 @@ def test_the_csvs_carry_the_raced_and_bound_columns():
              {"iteration": 2, "best_cost": 0.4, "mean_cost": 0.6, "nfev": 16, "elapsed": 0.2, "t": 2.0, "raced": 3,
               "mean_is_bound": True}]
     lines = list(csv.DictReader(io.StringIO(history_csv(items, HISTORY_COLUMNS))))
-    assert list(lines[0]) == list(HISTORY_COLUMNS) and {"raced", "mean_is_bound"} <= set(HISTORY_COLUMNS)
+    at = list(HISTORY_COLUMNS).index("t") + 1  # t in epoch seconds, then the same as a time people read
+    assert list(lines[0]) == [*HISTORY_COLUMNS[:at], "time_utc", *HISTORY_COLUMNS[at:]]
+    assert {"raced", "mean_is_bound"} <= set(HISTORY_COLUMNS)
+    assert [r["time_utc"] for r in lines] == ["1970-01-01T00:00:01.000Z", "1970-01-01T00:00:02.000Z"]
     assert [(r["raced"], r["mean_is_bound"]) for r in lines] == [("0", "0"), ("3", "1")]
