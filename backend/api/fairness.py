@@ -2,8 +2,9 @@
 per second; beyond each, 429 with Retry-After.
 
 A client is its address. With HELITUNE_TOKEN set every client presents the same shared token, so
-the token names no one; behind a reverse proxy, set the proxy to pass the address (uvicorn's
---forwarded-allow-ips) or every client is the proxy.
+the token names no one; behind a reverse proxy, list the proxy in HELITUNE_TRUSTED_PROXIES (its
+X-Forwarded-For then names the client) or every client is the proxy. Nobody else's X-Forwarded-For
+is read (backend.core.server.uvicorn_options), so a client cannot rename itself past a limit.
 """
 
 from __future__ import annotations

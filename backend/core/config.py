@@ -98,6 +98,11 @@ class Settings(BaseSettings):
         30.0, gt=0, le=3600, description="a request's headers and body must arrive within this, else the "
                                          "connection is closed (backend.core.server)")
     max_connections: int = Field(1000, ge=1, description="open connections beyond which uvicorn answers 503")
+    trusted_proxies: list[str] = Field(
+        default_factory=list,
+        description="addresses (or networks, 10.0.0.0/8) of reverse proxies whose X-Forwarded-For names the client; "
+                    "default none: a client is the address it connects from, whatever headers it sends (the "
+                    "per-client limits count it)")
     client_max_active_jobs: int = Field(
         20, ge=1, description="queued + running jobs one client (its address) may have; beyond: 429")
     client_max_websockets: int = Field(20, ge=1, description="websockets one client may hold open")
@@ -119,7 +124,7 @@ class Settings(BaseSettings):
     def _blank_token_is_none(cls, value: SecretStr | None) -> SecretStr | None:
         return None if value is None or not value.get_secret_value().strip() else value
 
-    @field_validator("allowed_hosts", "allowed_origins", "cors_origins", mode="before")
+    @field_validator("allowed_hosts", "allowed_origins", "cors_origins", "trusted_proxies", mode="before")
     @classmethod
     def _comma_list(cls, value: object) -> object:
         """HELITUNE_ALLOWED_HOSTS=a.example,b.example as well as a JSON list."""
@@ -128,6 +133,19 @@ class Settings(BaseSettings):
             if text.startswith("["):
                 return value
             return [part.strip() for part in text.split(",") if part.strip()]
+        return value
+
+    @field_validator("trusted_proxies")
+    @classmethod
+    def _proxy_addresses(cls, value: list[str]) -> list[str]:
+        """Each an IP address or network: a typo must not silently trust nobody (or everybody)."""
+        for entry in value:
+            if entry == "*":
+                raise ValueError("trusted_proxies: '*' would let every client name itself; list the proxies")
+            try:
+                ipaddress.ip_network(entry)  # as uvicorn reads it (an address, or a network with its host bits 0)
+            except ValueError:
+                raise ValueError(f"trusted_proxies: {entry!r} is not an IP address or network") from None
         return value
 
     @field_validator("dask_scheduler")

@@ -72,6 +72,10 @@ def protocol_for(settings: Settings) -> type[RequestDeadlineProtocol]:
 
 
 def uvicorn_options(settings: Settings) -> dict[str, Any]:
-    """Keyword arguments of uvicorn.Config for this service."""
+    """Keyword arguments of uvicorn.Config for this service. X-Forwarded-For is read only from
+    HELITUNE_TRUSTED_PROXIES (uvicorn's own default trusts it from 127.0.0.1, so any local client
+    could name itself anyone and dodge every per-client limit)."""
+    proxies = settings.trusted_proxies
     return {"http": protocol_for(settings), "timeout_keep_alive": 5, "timeout_graceful_shutdown": 5,
-            "limit_concurrency": settings.max_connections, "server_header": False}
+            "limit_concurrency": settings.max_connections, "server_header": False,
+            "proxy_headers": bool(proxies), "forwarded_allow_ips": ",".join(proxies) if proxies else None}

@@ -57,3 +57,38 @@ def test_a_client_cannot_open_more_websockets_than_its_limit(limited):
     with connect(url, open_timeout=10) as ws:  # closing one frees its slot
         assert '"snapshot"' in ws.recv(timeout=10)
     assert httpx.get(limited.client.base + "/api/health").status_code == 200
+
+
+def test_a_forwarded_for_header_does_not_make_a_new_client(limited):
+    """Without HELITUNE_TRUSTED_PROXIES a client is the address it connects from: rotating
+    X-Forwarded-For from 127.0.0.1 is one client, limited like any other."""
+    body = {"preset": "paper_mpso", "options": {"t_final": 0.2}, "points": 10}
+    statuses = [limited.client.http.post("/api/simulate", json=body, headers={"x-forwarded-for": f"203.0.113.{i}"})
+                for i in range(1, 6)]
+    assert any(r.status_code == 429 for r in statuses), [r.status_code for r in statuses]
+
+
+@pytest.fixture(scope="module")
+def behind_proxy(tmp_path_factory):
+    yield from serve(tmp_path_factory, "proxied", workers=1, client_simulate_rate=1.0,
+                     trusted_proxies=["127.0.0.1"])
+
+
+def test_a_trusted_proxy_names_the_client(behind_proxy):
+    """With the proxy's address in HELITUNE_TRUSTED_PROXIES its X-Forwarded-For names the client:
+    five clients behind it each get their own burst, and one of them alone is still limited."""
+    http = behind_proxy.client.http
+    body = {"preset": "paper_mpso", "options": {"t_final": 0.2}, "points": 10}
+    each = [http.post("/api/simulate", json=body, headers={"x-forwarded-for": f"203.0.113.{i}"}) for i in range(1, 6)]
+    assert [r.status_code for r in each] == [200] * 5
+    one = [http.post("/api/simulate", json=body, headers={"x-forwarded-for": "198.51.100.7"}) for _ in range(4)]
+    assert any(r.status_code == 429 for r in one)
+
+
+def test_trusted_proxies_must_be_addresses():
+    from backend.core.config import Settings
+
+    for bad in ("proxy.example", "*", "10.0.0.1/8"):
+        with pytest.raises(ValueError, match="trusted_proxies"):
+            Settings(trusted_proxies=bad)
+    assert Settings(trusted_proxies="10.0.0.1, 192.168.0.0/16").trusted_proxies == ["10.0.0.1", "192.168.0.0/16"]
