@@ -26,6 +26,7 @@ from heli_core.campaign.service_support import convergence_bands, render_campaig
 from heli_core.campaign.stats import summary
 from heli_core.decision import PARAM_NAMES
 from heli_core.errors import FieldError
+from heli_core.optimize import REGISTRY
 from heli_core.spec import upgrade
 
 from .core.config import Settings
@@ -52,7 +53,13 @@ def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[Campai
     """The campaign as it will run (CampaignConfig, seed drawn) and each algorithm's job spec
     (CampaignConfig.spec, seed 0 until a run gets its own): heli_core's checks, each FieldError a
     422 at its own loc, every job limit of POST /api/jobs (SpecLimits) for each algorithm; then the
-    campaign's evaluation bound."""
+    campaign's evaluation bound. Hyperparameters of an algorithm the campaign does not run are
+    refused (a typo in the algorithms must not pass silently with its settings unused)."""
+    chosen = {name.strip().lower() for name in body.algorithms}
+    for name in body.hyperparameters:  # (a name no algorithm has is CampaignConfig's 422)
+        if name.strip().lower() in REGISTRY and name.strip().lower() not in chosen:
+            raise invalid(("hyperparameters", name), f"hyperparameters: {name!r} is not one of this campaign's algorithms "
+                                                     f"({', '.join(sorted(chosen))}); drop its settings or add it")
     try:
         config = CampaignConfig(
             runs=body.runs, iterations=body.iterations, population=body.population,

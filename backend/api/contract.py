@@ -44,7 +44,8 @@ JOB_RULES = ["iterations x population x integration steps (t_final / dt, or t_fi
 CAMPAIGN_RULES = ["every algorithm's run is a job: the job rules above for each (its work bound, its "
                   "hyperparameters' cross-checks), and population >= each algorithm's min_popsize "
                   "(GET /api/algorithms)", "runs x algorithms x iterations x population <= "
-                  "HELITUNE_MAX_CAMPAIGN_EVALUATIONS", OPTION_RULES, *COST_RULES]
+                  "HELITUNE_MAX_CAMPAIGN_EVALUATIONS", "hyperparameters only of algorithms in `algorithms`",
+                  OPTION_RULES, *COST_RULES]
 SIMULATE_RULES = ["integration steps (t_final / dt, or t_final x controller_rate_hz x plant_substeps) <= "
                   "HELITUNE_MAX_SIMULATE_STEPS", OPTION_RULES,
                   "job_id: the job exists (else 404) and has parameters (else 409)"]

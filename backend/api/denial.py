@@ -13,8 +13,9 @@ CLOSE_FORBIDDEN = 4403
 CLOSE_TOO_MANY = 4429
 
 
-async def deny(websocket: WebSocket, status: int, detail: str) -> None:
+async def deny(websocket: WebSocket, status: int, detail: str, headers: dict[str, str] | None = None) -> None:
+    """Refuse the handshake with ``status`` (and ``headers``: a 429's Retry-After)."""
     if "websocket.http.response" in websocket.scope.get("extensions", {}):
-        await websocket.send_denial_response(PlainTextResponse(detail, status_code=status))
+        await websocket.send_denial_response(PlainTextResponse(detail, status_code=status, headers=headers))
     else:  # the server cannot send a response: a plain refusal (403)
         await websocket.close({401: CLOSE_UNAUTHORIZED, 429: CLOSE_TOO_MANY}.get(status, CLOSE_FORBIDDEN))

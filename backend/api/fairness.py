@@ -24,6 +24,7 @@ from .denial import deny
 TOO_MANY = {429: {"description": "a per-client or service limit is reached; retry after `Retry-After` seconds",
                   "headers": {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}}}}
 QUEUE_RETRY_SECONDS = 5  # a job slot frees when a job ends: a few seconds is a fair guess
+SOCKET_RETRY_SECONDS = 5  # a websocket slot frees when the client closes one: no better guess
 
 
 def client_of(connection: HTTPConnection) -> str:
@@ -89,5 +90,6 @@ async def socket_slot(websocket: WebSocket) -> AsyncIterator[bool]:
     """Hold one of the client's HELITUNE_CLIENT_MAX_WEBSOCKETS; refuse the handshake (429) if none is free."""
     async with websocket.app.state.sockets.hold(client_of(websocket)) as free:
         if not free:
-            await deny(websocket, 429, "too many websockets from this client (HELITUNE_CLIENT_MAX_WEBSOCKETS)")
+            await deny(websocket, 429, "too many websockets from this client (HELITUNE_CLIENT_MAX_WEBSOCKETS)",
+                       headers={"Retry-After": str(SOCKET_RETRY_SECONDS)})
         yield free

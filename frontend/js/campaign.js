@@ -139,6 +139,7 @@ export class CampaignTab {
     if (body.seed === undefined) body.seed = null;
     for (const [key, input] of this.hyperInputs) {
       const [alg, name] = key.split(".");
+      if (!body.algorithms.includes(alg)) continue; // the service refuses settings of an algorithm not run
       if (input.value.trim() !== "" && Number(input.value) !== Number(input.dataset.default)) {
         (body.hyperparameters[alg] ??= {})[name] = Number(input.value);
       }

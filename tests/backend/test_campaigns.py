@@ -148,6 +148,7 @@ def test_cancel_stops_the_remaining_runs_and_keeps_what_finished(client):
     ({"algorithms": ["ica"], "population": 4}, ["body", "population"], "ica"),
     ({"hyperparameters": {"pso": {"w0": 99.0}}}, ["body", "hyperparameters", "pso", "w0"], "w0"),
     ({"hyperparameters": {"nope": {"w0": 1.0}}}, ["body", "hyperparameters"], "nope"),
+    ({"hyperparameters": {"de": {"F": 0.7}}}, ["body", "hyperparameters", "de"], "not one of this campaign's"),
     ({"options": {"dt": 5.0}}, ["body", "options", "dt"], "dt"),
     ({"runs": 1000, "iterations": 2000, "population": 200}, ["body", "runs"], "HELITUNE_MAX_CAMPAIGN_EVALUATIONS"),
     ({"surprise": 1}, ["body", "surprise"], "surprise"),

@@ -80,6 +80,10 @@ def breaks_campaign_rules(campaign: dict) -> bool:
     infos = [REGISTRY[name] for name in algorithms if isinstance(name, str) and name in REGISTRY]
     if any(population < info.min_popsize for info in infos):
         return True
+    chosen = {name.strip().lower() for name in algorithms if isinstance(name, str)}
+    if any(isinstance(name, str) and name.strip().lower() in REGISTRY and name.strip().lower() not in chosen
+           for name in hyperparameters):  # settings of an algorithm the campaign does not run
+        return True
     return breaks_option_rules(campaign) or any(
         breaks_solver_cross_check({"algorithm": info.name, "population": population,
                                    "hyperparameters": hyperparameters.get(info.name, {})}) for info in infos)

@@ -51,6 +51,7 @@ def test_a_client_cannot_open_more_websockets_than_its_limit(limited):
         with pytest.raises(InvalidStatus) as refused:
             connect(url, open_timeout=10)
         assert refused.value.response.status_code == 429
+        assert int(refused.value.response.headers["retry-after"]) >= 1  # as docs/API.md says of every 429
     finally:
         for ws in held:
             ws.close()
