@@ -25,7 +25,7 @@ from fastapi.openapi.utils import get_openapi
 from heli_core.cost import COST_FIELDS
 from heli_core.decision import PARAM_NAMES, PRESETS, VALUE_LIMITS
 from heli_core.optimize import REGISTRY
-from heli_core.options import OPTION_SPECS
+from heli_core.options import MIN_CONTROLLER_RATE_HZ, OPTION_SPECS
 from heli_core.pid import PID_PARAM_NAMES
 from heli_core.scenarios import SCENARIOS
 from heli_core.simulate import PID_GAIN_LIMIT, PID_PRESET_NAME
@@ -34,7 +34,7 @@ from ..core.config import MAX_SQLITE_INT, Settings
 from ..schemas import MAX_SEED
 
 SOURCES = ("params", "preset", "job_id")
-OPTION_RULES = "the model options' own rules (after the profile): controller_rate_hz 0 or >= 10 Hz; rotor_thrust_min < rotor_thrust_max; at most 2,000,000 plant steps per simulation"
+OPTION_RULES = "the model options' own rules (after the profile): rotor_thrust_min < rotor_thrust_max; at most 2,000,000 plant steps per simulation (controller_rate_hz 0 or >= 10 Hz is in the schema)"
 COST_RULES = [f"cost.{f.name} other than {f.default!r} needs cost.{f.needs}: true" for f in COST_FIELDS
               if f.needs and f.refused_without_need]  # CostSpec.check
 JOB_RULES = ["iterations x population x integration steps (t_final / dt, or t_final x controller_rate_hz x "
@@ -56,6 +56,9 @@ def _option_schema(spec: Any) -> dict[str, Any]:
         return {"type": "string", "enum": list(spec.choices), "default": spec.default}
     if spec.kind == "bool":
         return {"type": "boolean", "default": spec.default}
+    if spec.name == "controller_rate_hz":  # 0 (continuous) or a real controller's rate: JSON Schema says it
+        return {"type": "number", "anyOf": [{"const": 0}, {"minimum": MIN_CONTROLLER_RATE_HZ, "maximum": spec.high}],
+                "default": spec.default}
     return {"type": "number", "minimum": spec.low, "maximum": spec.high, "default": spec.default}
 
 
