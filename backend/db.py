@@ -170,6 +170,15 @@ CREATE TABLE IF NOT EXISTS evaluations (
 ) WITHOUT ROWID
 """
 MAX_EVALUATIONS_PER_JOB = 50_000  # 5 MB a job; the paper's 30 x 500 is 15 000
+# ---- a finished job's parameter importance (GET /api/jobs/{id}/importance), computed once: its kept
+# evaluations no longer change. A table of its own, created if missing (no schema version step).
+IMPORTANCE_SCHEMA = """
+CREATE TABLE IF NOT EXISTS importance (
+    job_id INTEGER PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+    stored INTEGER NOT NULL,
+    result TEXT NOT NULL
+)
+"""
 
 
 class Evaluations(NamedTuple):
@@ -211,6 +220,7 @@ class Database:
                 if statement.strip():
                     self._conn.execute(statement)
             self._conn.execute(EVALUATIONS_SCHEMA)
+            self._conn.execute(IMPORTANCE_SCHEMA)
             self._conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
 
     def close(self) -> None:
@@ -352,6 +362,16 @@ class Database:
         params = np.frombuffer(b"".join(r["params"] for r in rows), dtype="<f4").reshape(len(rows), -1)
         return Evaluations(np.array([r["iteration"] for r in rows]), np.array([r["cost"] for r in rows]), params,
                            np.array([bool(r["raced"]) for r in rows], dtype=bool))
+
+    def importance(self, job_id: int) -> tuple[int, dict[str, Any]] | None:
+        """(kept evaluations it was computed from, the result) of a finished job, or None."""
+        rows = self._query("SELECT stored, result FROM importance WHERE job_id = ?", (job_id,))
+        return (int(rows[0]["stored"]), json.loads(rows[0]["result"])) if rows else None
+
+    def save_importance(self, job_id: int, stored: int, result: Mapping[str, Any]) -> None:
+        with self.transaction() as conn:
+            conn.execute("INSERT OR REPLACE INTO importance (job_id, stored, result) VALUES (?, ?, ?)",
+                         (job_id, stored, json.dumps(result, allow_nan=False)))
 
     def truncate_history(self, job_id: int, after_iteration: int) -> None:
         with self.transaction() as conn:

@@ -93,3 +93,26 @@ def test_trusted_proxies_must_be_addresses():
         with pytest.raises(ValueError, match="trusted_proxies"):
             Settings(trusted_proxies=bad)
     assert Settings(trusted_proxies="10.0.0.1, 192.168.0.0/16").trusted_proxies == ["10.0.0.1", "192.168.0.0/16"]
+
+
+def test_a_finished_jobs_importance_is_computed_once_and_then_costs_nothing(limited):
+    """GET /api/jobs/{id}/importance of a finished job is stored in SQLite after the first call:
+    later calls read it (no limit reached however many), and six at once compute it once."""
+    import sqlite3
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tests.backend.conftest import tiny_job
+
+    client = limited.client
+    job = client.wait_finished(client.submit(tiny_job(iterations=6, population=10))["id"], timeout=120)
+    url = f"{client.base}/api/jobs/{job['id']}/importance"
+    with ThreadPoolExecutor(6) as pool:  # at once: one computes, the others wait for it and read it
+        answers = list(pool.map(lambda _: httpx.get(url, timeout=120), range(6)))
+    assert [a.status_code for a in answers] == [200] * 6  # one computed (one token), five read it
+    ok = answers
+    assert all(a.json() == ok[0].json() for a in ok)
+    with sqlite3.connect(limited.settings.database) as db:
+        rows = db.execute("SELECT stored FROM importance WHERE job_id = ?", (job["id"],)).fetchall()
+    assert rows == [(job["nfev"],)]  # computed from every kept candidate, stored once
+    later = [httpx.get(url, timeout=60) for _ in range(8)]  # far beyond the rate of 1 a second: read, not computed
+    assert [r.status_code for r in later] == [200] * 8 and all(r.json() == ok[0].json() for r in later)

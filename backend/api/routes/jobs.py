@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated, Any, Literal
 
 import anyio
@@ -12,7 +13,7 @@ from pydantic import BaseModel, Field
 from heli_core.decision import PARAM_NAMES
 
 from ...analysis import IMPORTANCE_MIN_EVALUATIONS, evaluations_csv, history_csv, parameter_importance
-from ...db import HISTORY_COLUMNS
+from ...db import HISTORY_COLUMNS, TERMINAL_STATUSES
 from ...jobs import JobConflict
 
 from ...core.config import MAX_SQLITE_INT
@@ -23,7 +24,7 @@ from ...schemas import Cost, CostDescription, IterationItem, JobCreate, JobList,
 from ...validation import invalid, normalize_job
 from ..deps import JobsDep, SettingsDep
 from ..errors import CONFLICT, NOT_FOUND, QUEUE_FULL, TOO_LARGE
-from ..fairness import client_of
+from ..fairness import TOO_MANY, client_of, simulate_rate
 
 router = APIRouter(prefix="/api", tags=["jobs"])
 service_router = APIRouter(prefix="/api", tags=["service"])  # public: no token needed
@@ -124,17 +125,32 @@ async def job_evaluations(job_id: JobId, jobs: JobsDep, settings: SettingsDep, f
 @router.get("/jobs/{job_id}/importance", response_model=Importance, summary="Parameter importance",
             description="Permutation importance of a random forest fitted to the kept candidates whose cost is "
                         "exact (raced ones, whose costs are lower bounds, are left out; backend/analysis.py, "
-                        f"scikit-learn); 409 with fewer than {IMPORTANCE_MIN_EVALUATIONS} exact candidates.",
-            responses={**NOT_FOUND, **CONFLICT})
-async def job_importance(job_id: JobId, jobs: JobsDep) -> dict[str, Any]:
-    kept = jobs.evaluations(job_id)
-    exact = int((~kept.raced).sum())
-    if exact < IMPORTANCE_MIN_EVALUATIONS:
-        raise JobConflict(f"job {job_id} has {exact} evaluated candidates kept with an exact cost "
-                          f"({len(kept.cost) - exact} raced left out); parameter importance needs at least "
-                          f"{IMPORTANCE_MIN_EVALUATIONS}")
-    return {"job_id": job_id,
-            **await anyio.to_thread.run_sync(parameter_importance, kept.params, kept.cost, kept.raced)}
+                        f"scikit-learn); 409 with fewer than {IMPORTANCE_MIN_EVALUATIONS} exact candidates. A "
+                        "finished job's is computed once and stored (its candidates no longer change); one "
+                        "computation runs at a time; each call that computes counts against "
+                        "HELITUNE_CLIENT_SIMULATE_RATE (429 beyond).",
+            responses={**NOT_FOUND, **CONFLICT, **TOO_MANY})
+async def job_importance(job_id: JobId, request: Request, jobs: JobsDep) -> dict[str, Any]:
+    job = jobs.get(job_id)  # 404
+    finished = job.status in TERMINAL_STATUSES
+    state = request.app.state
+    async with state.importance_locks.setdefault(job_id, asyncio.Lock()):  # six at once compute it once
+        stored = jobs.db.importance(job_id) if finished else None
+        if stored is not None:
+            return {"job_id": job_id, **stored[1]}
+        await simulate_rate(request)  # only a call that computes costs a simulation's share
+        kept = jobs.evaluations(job_id)
+        exact = int((~kept.raced).sum())
+        if exact < IMPORTANCE_MIN_EVALUATIONS:
+            raise JobConflict(f"job {job_id} has {exact} evaluated candidates kept with an exact cost "
+                              f"({len(kept.cost) - exact} raced left out); parameter importance needs at least "
+                              f"{IMPORTANCE_MIN_EVALUATIONS}")
+        async with state.analysis_slot:  # 8-11 s of one core each: one at a time, beside the simulations
+            result = await anyio.to_thread.run_sync(parameter_importance, kept.params, kept.cost, kept.raced)
+        if finished:
+            jobs.db.save_importance(job_id, len(kept.cost), result)
+    state.importance_locks.pop(job_id, None)
+    return {"job_id": job_id, **result}
 
 
 @router.delete("/jobs/{job_id}", response_model=JobPublic, summary="Cancel a queued or running job",
