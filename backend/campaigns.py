@@ -21,6 +21,7 @@ from datetime import datetime, timezone
 from typing import Any
 
 from heli_core.campaign import CampaignConfig
+from heli_core.campaign.estimate import work_cpu_seconds
 from heli_core.campaign.report import label as algorithm_label
 from heli_core.campaign.service_support import convergence_bands, render_campaign_report, run_record
 from heli_core.campaign.stats import summary
@@ -76,6 +77,12 @@ def normalize_campaign(body: CampaignCreate, settings: Settings) -> tuple[Campai
         raise invalid(("runs",), f"runs x algorithms x iterations x population = {total:.3g} candidate evaluations "
                                  f"exceeds HELITUNE_MAX_CAMPAIGN_EVALUATIONS = {settings.max_campaign_evaluations:.3g}; "
                                  f"use fewer runs, algorithms, iterations or a smaller population")
+    cpu_hours = work_cpu_seconds(config) / 3600
+    if cpu_hours > settings.max_campaign_cpu_hours:
+        raise invalid(("runs",), f"the campaign's simulations would take about {cpu_hours:,.0f} CPU hours "
+                                 f"({cpu_hours / 24:,.1f} CPU days, every candidate flying its whole time), above "
+                                 f"HELITUNE_MAX_CAMPAIGN_CPU_HOURS = {settings.max_campaign_cpu_hours:g}; use fewer runs, "
+                                 f"algorithms, iterations, a smaller population or a shorter t_final")
     return config, requests
 
 

@@ -45,6 +45,8 @@ CAMPAIGN_RULES = ["every algorithm's run is a job: the job rules above for each 
                   "hyperparameters' cross-checks), and population >= each algorithm's min_popsize "
                   "(GET /api/algorithms)", "runs x algorithms x iterations x population <= "
                   "HELITUNE_MAX_CAMPAIGN_EVALUATIONS", "hyperparameters only of algorithms in `algorithms`",
+                  "the simulations' CPU hours (every candidate flying its whole time) <= "
+                  "HELITUNE_MAX_CAMPAIGN_CPU_HOURS",
                   OPTION_RULES, *COST_RULES]
 SIMULATE_RULES = ["integration steps (t_final / dt, or t_final x controller_rate_hz x plant_substeps) <= "
                   "HELITUNE_MAX_SIMULATE_STEPS", OPTION_RULES,

@@ -113,6 +113,10 @@ class Settings(BaseSettings):
     max_campaign_evaluations: float = Field(
         1e7, gt=0, description="bound on a campaign's total work: runs x algorithms x iterations x population "
                                "candidate evaluations (the paper's 8 x 25 x 500 x 30 is 3e6)")
+    max_campaign_cpu_hours: float = Field(
+        72.0, gt=0, description="bound on a campaign's simulations in CPU hours, every candidate flying its whole "
+                                "time (heli_core.campaign.estimate.work_cpu_seconds: plant steps x the kernel's "
+                                "measured time a step); the paper-size rig study with the step check is about 30")
     campaign_max_active_jobs: int = Field(
         4, ge=1, le=10_000, description="jobs of one campaign queued or running at once; the next run's job is "
                                         "created when one ends (so a campaign never floods the queue)")

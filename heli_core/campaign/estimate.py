@@ -204,6 +204,21 @@ def _race_factor(problem: Any, config: CampaignConfig, probe_seconds: float) -> 
     return raced / exact
 
 
+# One core's time per candidate and plant integration step, by loop (bench/bench_population.py,
+# docs/BENCHMARKS.md: a population of 30, 20 s at 1 ms = 20 000 steps: the paper profile's
+# continuous RK4 8.83 ms, the rig's sampled loop 2.42-2.53 ms), with some margin. What
+# work_cpu_seconds bounds a campaign by, before any probe (a probe of a huge campaign is itself slow).
+STEP_CPU_SECONDS = {"continuous": 5e-7, "sampled": 1.5e-7}
+
+
+def work_cpu_seconds(config: CampaignConfig) -> float:
+    """CPU seconds the campaign's simulations take if every candidate flies its whole time (an upper
+    bound: raced and diverging candidates stop early), from the plant steps its runs integrate."""
+    per_step = STEP_CPU_SECONDS["sampled" if config.model_options.sampled else "continuous"]
+    steps = sum(config.spec(algorithm).work_steps for algorithm in config.algorithms) * config.runs
+    return steps * per_step
+
+
 def schedule_seconds(durations: Sequence[float], workers: int) -> float:
     """Wall time of tasks given in order to the first free of `workers` (list scheduling)."""
     free = [0.0] * max(1, workers)
@@ -247,4 +262,4 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
 
 __all__ = ["CampaignEstimate", "Probe", "estimate_campaign", "probe_problem", "format_duration",
            "schedule_seconds", "evaluations_per_run", "CONFIRM_ABOVE_SECONDS", "PROBE_SECONDS",
-           "RACE_PROBE_QUANTILE", "RACE_PROBE_SPREAD"]
+           "RACE_PROBE_QUANTILE", "RACE_PROBE_SPREAD", "STEP_CPU_SECONDS", "work_cpu_seconds"]

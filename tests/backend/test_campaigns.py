@@ -151,6 +151,10 @@ def test_cancel_stops_the_remaining_runs_and_keeps_what_finished(client):
     ({"hyperparameters": {"de": {"F": 0.7}}}, ["body", "hyperparameters", "de"], "not one of this campaign's"),
     ({"options": {"dt": 5.0}}, ["body", "options", "dt"], "dt"),
     ({"runs": 1000, "iterations": 2000, "population": 200}, ["body", "runs"], "HELITUNE_MAX_CAMPAIGN_EVALUATIONS"),
+    # issue 29's 68-day campaign: within the evaluation bound, not within the CPU bound
+    ({"algorithms": ["mpso", "pso", "ga", "aco", "ica", "gwo", "bat", "de"], "runs": 250, "iterations": 50,
+      "population": 100, "cost": {"robust": True}, "options": {"t_final": 120.0}}, ["body", "runs"],
+     "HELITUNE_MAX_CAMPAIGN_CPU_HOURS = 72"),
     ({"surprise": 1}, ["body", "surprise"], "surprise"),
 ])
 def test_bad_input_is_a_422_naming_the_field_and_stores_nothing(client, change, loc, words):

@@ -36,6 +36,7 @@ def contract_server(tmp_path_factory):
     (tmp / "frontend" / "index.html").write_text("<!doctype html><title>HeliTune test</title>")
     live = LiveServer(make_settings(tmp, workers=1, token=TOKEN, max_iterations=5, max_population=10,
                                     max_queued=100_000, client_max_active_campaigns=100_000, viewer_enabled=True,
+                                    max_campaign_cpu_hours=1e12,  # the CPU bound: test_campaigns.py tests it
                                     viser_port=free_port(), max_robustness_draws=5))
     live.client.http.headers["authorization"] = f"Bearer {TOKEN}"
     live.start()
