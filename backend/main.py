@@ -79,6 +79,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.simulation_slots = asyncio.Semaphore(settings.simulate_concurrency)
     app.state.robustness_slot = asyncio.Semaphore(1)  # one sweep at a time, beside the simulations
     app.state.analysis_slot = asyncio.Semaphore(1)  # one parameter importance computed at a time
+    app.state.estimate_slot = asyncio.Semaphore(1)  # one campaign estimate at a time, never a simulation's slot
     app.state.importance_locks = {}  # job id -> asyncio.Lock: concurrent asks of one job compute it once
     app.state.simulate_limiter = fairness.RateLimiter(settings.client_simulate_rate, 2 * settings.client_simulate_rate)
     app.state.sockets = fairness.SocketCounter(settings.client_max_websockets)

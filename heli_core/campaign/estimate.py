@@ -142,25 +142,28 @@ class Probe:
 
 
 def probe_problem(config: CampaignConfig, probe_seconds: float = PROBE_SECONDS, racing: bool = False,
-                  threads: int | None = None) -> Probe:
+                  threads: int | None = None, batch: int | None = None) -> Probe:
     """Time batches of the campaign's cost, at least one and for at least `probe_seconds`; with
     ``racing``, as long again racing a second set of candidates (race_factor). ``threads``: numba's
-    threads during the probe (a worker's share; default: as this process has them)."""
+    threads during the probe (a worker's share; default: as this process has them). ``batch``: at
+    most this many candidates a batch (default the population): bounds the probe's least time,
+    one batch, whatever the population and t_final (the service's cap)."""
+    size = config.population if batch is None else max(1, min(int(batch), config.population))
     if threads is None:
-        return _probe(config, probe_seconds, racing)
+        return _probe(config, probe_seconds, racing, size)
     import numba
 
     before = numba.get_num_threads()
     cap_numba_threads(threads)
     try:
-        return _probe(config, probe_seconds, racing)
+        return _probe(config, probe_seconds, racing, size)
     finally:
         numba.set_num_threads(before)
 
 
-def _probe(config: CampaignConfig, probe_seconds: float, racing: bool) -> Probe:
+def _probe(config: CampaignConfig, probe_seconds: float, racing: bool, size: int) -> Probe:
     problem = config.problem()
-    X = probe_candidates(config, config.population)
+    X = probe_candidates(config, size)
     started = time.perf_counter()
     problem(X[:1])  # load (or compile) the kernels outside the timing
     warm_up = time.perf_counter() - started
@@ -173,7 +176,7 @@ def _probe(config: CampaignConfig, probe_seconds: float, racing: bool) -> Probe:
             break
     factor = 1.0
     if racing:
-        factor = _race_factor(problem, config, probe_seconds)
+        factor = _race_factor(problem, config, probe_seconds, size)
     import numba
 
     return Probe(elapsed / done, done, elapsed, warm_up, factor, numba.get_num_threads())
@@ -190,13 +193,13 @@ def _timed(run: Any, seconds: float) -> float:
             return spent / calls
 
 
-def _race_factor(problem: Any, config: CampaignConfig, probe_seconds: float) -> float:
+def _race_factor(problem: Any, config: CampaignConfig, probe_seconds: float, size: int | None = None) -> float:
     """A raced batch's time over the same batch's exact time. The candidates spread as a search's
     do (RACE_PROBE_SPREAD around the preset: some diverge early, many are far worse than the best);
     each races against the RACE_PROBE_QUANTILE of their own exact costs, so that as many win as do
     late in a run. bench/bench_race_probe.py prints it beside real runs' savings (docs/BENCHMARKS.md,
     "The estimate's racing probe")."""
-    rivals = probe_candidates(config, config.population, seed=1, spread=RACE_PROBE_SPREAD)
+    rivals = probe_candidates(config, size or config.population, seed=1, spread=RACE_PROBE_SPREAD)
     costs = problem(rivals)
     thresholds = np.full(len(rivals), np.quantile(costs, RACE_PROBE_QUANTILE))
     exact = _timed(lambda: problem(rivals), probe_seconds / 2)
@@ -230,11 +233,12 @@ def schedule_seconds(durations: Sequence[float], workers: int) -> float:
 def estimate_campaign(config: CampaignConfig, workers: int | None = None,
                       runs: Sequence[tuple[str, int]] | None = None,
                       probe_seconds: float = PROBE_SECONDS,
-                      iterations_done: Mapping[tuple[str, int], int] | None = None) -> CampaignEstimate:
+                      iterations_done: Mapping[tuple[str, int], int] | None = None,
+                      probe_batch: int | None = None) -> CampaignEstimate:
     """The expected wall time of `runs` (default: every planned run) on `workers` local workers
     (default: one per core), from a probe of the campaign's problem on this machine now.
     `iterations_done`: iterations an unfinished run resumes from (its checkpoint); only the
-    rest of it is counted."""
+    rest of it is counted. `probe_batch`: the probe's batches at most this large (probe_problem)."""
     runs = list(config.planned() if runs is None else runs)
     done = iterations_done or {}
     left = [max(0.0, 1.0 - done.get(key, 0) / config.iterations) for key in runs]
@@ -245,7 +249,7 @@ def estimate_campaign(config: CampaignConfig, workers: int | None = None,
     per_run = {alg: evaluations_per_run(config, alg) for alg in dict.fromkeys(a for a, _ in runs)}
     races = {alg: config.racing and SOLVERS[alg].race_safe for alg in per_run}
     threads = max(1, cores // workers)  # a worker's numba threads, as the executors give them
-    probe = probe_problem(config, probe_seconds, racing=any(races.values()), threads=threads)
+    probe = probe_problem(config, probe_seconds, racing=any(races.values()), threads=threads, batch=probe_batch)
     share = min(1.0, cores / workers)  # more workers than cores: each runs on a slice of one
     evaluations = [per_run[alg][0] * f for (alg, _), f in zip(runs, left)]
     optimizer = [per_run[alg][1] * f for (alg, _), f in zip(runs, left)]

@@ -116,3 +116,46 @@ def test_a_finished_jobs_importance_is_computed_once_and_then_costs_nothing(limi
     assert rows == [(job["nfev"],)]  # computed from every kept candidate, stored once
     later = [httpx.get(url, timeout=60) for _ in range(8)]  # far beyond the rate of 1 a second: read, not computed
     assert [r.status_code for r in later] == [200] * 8 and all(r.json() == ok[0].json() for r in later)
+
+
+@pytest.fixture(scope="module")
+def estimating(tmp_path_factory):
+    yield from serve(tmp_path_factory, "estimating", workers=1, client_simulate_rate=1000.0)
+
+
+def test_heavy_estimates_leave_simulations_alone(estimating):
+    """Three heavy campaign estimates at once (issue 29: MPSO 50 x 100, robust, t_final 120 s) run one
+    at a time in a slot of their own, and another client's small simulations meanwhile answer
+    with a p95 under a second (they took up to 119 s when estimates held the simulation slots)."""
+    import statistics
+    import threading
+    import time
+
+    from request_support import nest_cost
+
+    base = estimating.client.base
+    heavy = nest_cost({"algorithms": ["mpso"], "runs": 50, "iterations": 100, "population": 100, "seed": 1,
+                       "cost": {"robust": True}, "options": {"t_final": 120.0}})
+    answers: list[httpx.Response] = []
+
+    def ask() -> None:
+        answers.append(httpx.post(base + "/api/campaign-estimate", json=heavy, timeout=120))
+
+    askers = [threading.Thread(target=ask) for _ in range(3)]
+    for t in askers:
+        t.start()
+    body = {"preset": "paper_mpso", "options": {"t_final": 0.2}, "points": 10}
+    latencies = []
+    with httpx.Client(base_url=base, timeout=60) as other:
+        while any(t.is_alive() for t in askers) or len(latencies) < 20:
+            started = time.perf_counter()
+            assert other.post("/api/simulate", json=body).status_code == 200
+            latencies.append(time.perf_counter() - started)
+            time.sleep(0.05)
+    for t in askers:
+        t.join()
+    codes = sorted(a.status_code for a in answers)
+    assert codes[0] == 200 and set(codes) <= {200, 429}, [a.text[:200] for a in answers]
+    assert all(int(a.headers["retry-after"]) >= 1 for a in answers if a.status_code == 429)
+    p95 = statistics.quantiles(latencies, n=20)[-1]
+    assert p95 < 1.0, f"simulate p95 {p95:.3f} s over {len(latencies)} requests while three estimates ran"

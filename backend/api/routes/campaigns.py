@@ -22,13 +22,16 @@ from ...jobs import JobConflict
 from ...core.config import MAX_SQLITE_INT
 from ..deps import SettingsDep
 from ..errors import CONFLICT, QUEUE_FULL, TOO_LARGE
-from ..fairness import TOO_MANY, client_of, simulate_rate, socket_slot
+from ..fairness import TOO_MANY, client_of, simulate_rate, socket_slot, too_many
 from ..security import admit_websocket
 from .streams import _client_gone, not_found, relay_until_final
 
 router = APIRouter(prefix="/api", tags=["campaigns"])
 ws_router = APIRouter(tags=["streams"])
 ESTIMATE_PROBE_SECONDS = 0.5  # the CLI probes 2 s; a request answers sooner
+ESTIMATE_PROBE_BATCH = 8  # candidates a probe batch: its one batch stays short whatever the population
+ESTIMATE_WAIT_SECONDS = 15.0  # an estimate asked while another runs waits this long for its turn, then 429
+ESTIMATE_RETRY_SECONDS = 3  # an estimate takes a second or a few
 CampaignId = Annotated[int, Path(ge=1, le=MAX_SQLITE_INT, description="campaign id")]
 NOT_FOUND = {404: {"description": "unknown campaign id", "content": {"application/json": {
     "example": {"detail": "campaign 42 not found"}}}}}
@@ -65,15 +68,27 @@ async def create_campaign(body: CampaignCreate, request: Request, campaigns: Cam
 
 @router.post("/campaign-estimate", response_model=CampaignEstimate, summary="How long a campaign would take",
              description="Checks the body as POST /api/campaigns does, then heli_core.campaign.estimate (the CLI's "
-                         "estimate): a short timed probe of the campaign's cost on this machine, scaled to every "
-                         "run on the service's workers; nothing is stored.",
+                         "estimate): a short timed probe of the campaign's cost on this machine (batches of at most "
+                         f"{ESTIMATE_PROBE_BATCH} candidates), scaled to every run on the service's workers; nothing "
+                         "is stored. One estimate runs at a time, in a slot of its own (never one of POST "
+                         "/api/simulate's): another asked meanwhile waits for its turn, at most "
+                         f"{ESTIMATE_WAIT_SECONDS:g} s, then gets 429 with Retry-After.",
              dependencies=[Depends(simulate_rate)], responses={**TOO_MANY, **TOO_LARGE})
 async def estimate(body: CampaignCreate, request: Request, settings: SettingsDep) -> dict[str, Any]:
     config, _ = normalize_campaign(body, settings)
     parallel = settings.campaign_max_active_jobs if settings.dask_scheduler else \
         min(settings.workers, settings.campaign_max_active_jobs)
-    async with request.app.state.simulation_slots:
-        estimate = await asyncio.to_thread(estimate_campaign, config, parallel, probe_seconds=ESTIMATE_PROBE_SECONDS)
+    slot = request.app.state.estimate_slot
+    try:
+        await asyncio.wait_for(slot.acquire(), ESTIMATE_WAIT_SECONDS)
+    except TimeoutError:
+        raise too_many(f"other estimates are running: one runs at a time, and none freed within "
+                       f"{ESTIMATE_WAIT_SECONDS:g} s; retry", ESTIMATE_RETRY_SECONDS) from None
+    try:
+        estimate = await asyncio.to_thread(estimate_campaign, config, parallel, probe_seconds=ESTIMATE_PROBE_SECONDS,
+                                           probe_batch=ESTIMATE_PROBE_BATCH)
+    finally:
+        slot.release()
     return estimate.to_dict()
 
 
