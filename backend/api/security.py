@@ -2,7 +2,9 @@
 
 With HELITUNE_TOKEN set, every request that starts, cancels or changes work, reads jobs, or
 opens a websocket must present it: an `Authorization: Bearer <token>` header (scripts) or the
-HttpOnly cookie POST /api/auth/login sets (the dashboard). Without a token (loopback only,
+HttpOnly session cookie POST /api/auth/login sets (the dashboard): a random session id signed
+with a secret drawn at each start (HMAC-SHA256), never the token itself, so a restart (or a
+rotated token, which needs one) revokes every session. Without a token (loopback only,
 see Settings.check_exposure) everything is open, as on any local tool. Websockets also check
 `Origin` (a browser always sends it) against the service's own origin and
 HELITUNE_ALLOWED_ORIGINS, so no other web page can read the streams. The token is compared in
@@ -11,6 +13,8 @@ constant time and never logged (it travels in headers, never in a URL).
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import re
 import secrets
 from typing import Annotated
@@ -47,13 +51,49 @@ def token_matches(settings: Settings, presented: str | None) -> bool:
         presented.encode(), settings.token.get_secret_value().encode())
 
 
+def _session_secret(connection: HTTPConnection) -> bytes:
+    """The secret this start of the service signs sessions with (drawn once, kept in memory)."""
+    state = connection.app.state
+    if getattr(state, "session_secret", None) is None:
+        state.session_secret = secrets.token_bytes(32)
+    return state.session_secret
+
+
+def new_session(connection: HTTPConnection) -> str:
+    """A login session's cookie value: a random id and its signature."""
+    sid = secrets.token_urlsafe(24)
+    return f"{sid}.{hmac.new(_session_secret(connection), sid.encode(), hashlib.sha256).hexdigest()}"
+
+
+def session_valid(connection: HTTPConnection, value: str) -> bool:
+    """Whether ``value`` is a session this start of the service signed (constant-time)."""
+    sid, _, signature = value.partition(".")
+    if not sid or not signature:
+        return False
+    expected = hmac.new(_session_secret(connection), sid.encode(), hashlib.sha256).hexdigest()
+    return secrets.compare_digest(signature.encode(), expected.encode()) and \
+        sid not in getattr(connection.app.state, "revoked_sessions", ())
+
+
 def presented_token(connection: HTTPConnection) -> tuple[str | None, bool]:
-    """The token a request carries and whether it came from the cookie."""
+    """The bearer token a request carries, or (with from_cookie True) its session cookie."""
     scheme, _, value = connection.headers.get("authorization", "").partition(" ")
     if scheme.lower() == "bearer" and value.strip():
         return value.strip(), False
     cookie = connection.cookies.get(TOKEN_COOKIE)
     return (cookie, True) if cookie else (None, False)
+
+
+def authenticated(connection: HTTPConnection) -> tuple[bool, bool]:
+    """(whether the request may go, whether it rides on the session cookie): the bearer token, a
+    session this start signed, or anything when the service has no token."""
+    settings = _settings(connection)
+    if settings.token is None:
+        return True, False
+    presented, from_cookie = presented_token(connection)
+    if presented is None:
+        return False, False
+    return (session_valid(connection, presented) if from_cookie else token_matches(settings, presented)), from_cookie
 
 
 def origin_allowed(connection: HTTPConnection, settings: Settings) -> bool:
@@ -73,8 +113,8 @@ async def require_token(connection: HTTPConnection,
     """Route dependency: 401 without the token. A cookie-authenticated unsafe request must also
     come from an allowed Origin (cross-site request forgery; SameSite=Strict already stops most)."""
     settings = _settings(connection)
-    token, from_cookie = presented_token(connection)
-    if not token_matches(settings, token):
+    ok, from_cookie = authenticated(connection)
+    if not ok:
         raise HTTPException(401, "a valid token is required (Authorization: Bearer <HELITUNE_TOKEN>, "
                                  "or log in: POST /api/auth/login)", headers={"WWW-Authenticate": "Bearer"})
     if from_cookie and connection.scope.get("method") not in ("GET", "HEAD") \
@@ -92,7 +132,7 @@ async def admit_websocket(websocket: WebSocket) -> bool:
         await deny(websocket, 403, f"origin {websocket.headers.get('origin')} is not allowed "
                                     f"(HELITUNE_ALLOWED_ORIGINS)")
         return False
-    if not token_matches(settings, presented_token(websocket)[0]):
+    if not authenticated(websocket)[0]:
         await deny(websocket, 401, "a valid token is required")
         return False
     return True
@@ -116,8 +156,7 @@ class Login(BaseModel):
 @router.get("", response_model=AuthStatus, summary="Whether a token is required, and whether this client has it")
 async def auth_status(connection: HTTPConnection) -> AuthStatus:
     settings = _settings(connection)
-    return AuthStatus(token_required=settings.token is not None,
-                      authenticated=token_matches(settings, presented_token(connection)[0]))
+    return AuthStatus(token_required=settings.token is not None, authenticated=authenticated(connection)[0])
 
 
 @router.post("/login", status_code=204, response_class=Response, responses=UNAUTHORIZED | MALFORMED,
@@ -128,13 +167,18 @@ async def login(body: Annotated[Login, Body()], connection: HTTPConnection) -> R
         raise HTTPException(401, "wrong token" if settings.token is not None
                             else "this service has no token (HELITUNE_TOKEN): no login needed")
     response = Response(status_code=204)
-    response.set_cookie(TOKEN_COOKIE, body.token, httponly=True, samesite="strict", path="/",
-                        secure=settings.cookie_secure)
+    # Secure when asked (behind a TLS proxy that speaks plain HTTP to us) or when this request came over TLS
+    response.set_cookie(TOKEN_COOKIE, new_session(connection), httponly=True, samesite="strict", path="/",
+                        secure=settings.cookie_secure or connection.url.scheme in ("https", "wss"))
     return response
 
 
-@router.post("/logout", status_code=204, response_class=Response, summary="Forget the login cookie")
-async def logout() -> Response:
+@router.post("/logout", status_code=204, response_class=Response, summary="End the login session")
+async def logout(connection: HTTPConnection) -> Response:
+    presented, from_cookie = presented_token(connection)
+    if from_cookie and presented and session_valid(connection, presented):  # the session ends here, not only its cookie
+        state = connection.app.state
+        state.revoked_sessions = getattr(state, "revoked_sessions", set()) | {presented.partition(".")[0]}
     response = Response(status_code=204)
     response.delete_cookie(TOKEN_COOKIE, path="/", httponly=True, samesite="strict")
     return response

@@ -42,6 +42,7 @@ def test_login_form_then_the_dashboard_goes_live(browser, guarded_url):
         page.wait_for_function("() => document.querySelector('#conn-status').dataset.state === 'open'")
         cookies = {c["name"]: c for c in context.cookies()}
         assert cookies["helitune_token"]["httpOnly"] and cookies["helitune_token"]["sameSite"] == "Strict"
+        assert TOKEN not in cookies["helitune_token"]["value"]  # a signed session id, not the token
         assert page.evaluate("document.cookie") == ""  # the page's scripts never see the token
         page.reload()  # the cookie persists: no second login
         page.wait_for_selector("body[data-ready=true]", timeout=30_000)

@@ -83,11 +83,21 @@ def test_login_sets_an_httponly_strict_cookie_that_opens_the_api(guarded):
         forged = browser.post("/api/simulate", json={"preset": "paper_mpso"},
                               headers={"origin": "http://evil.example"})
         assert forged.status_code == 403
+        session = browser.cookies["helitune_token"]
+        assert TOKEN not in session  # the cookie is a signed session id, never the token itself
         with connect(guarded.client.ws_base + "/ws/jobs",
-                     additional_headers={"cookie": f"helitune_token={TOKEN}"}, open_timeout=10) as ws:
+                     additional_headers={"cookie": f"helitune_token={session}"}, open_timeout=10) as ws:
             assert '"snapshot"' in ws.recv(timeout=10)
+        with pytest.raises(InvalidStatus) as raw:  # the raw token in the cookie is no session
+            connect(guarded.client.ws_base + "/ws/jobs", additional_headers={"cookie": f"helitune_token={TOKEN}"},
+                    open_timeout=10)
+        assert raw.value.response.status_code == 401
+        forged_sid = session.partition(".")[0] + "." + "0" * 64
+        assert httpx.get(guarded.client.base + "/api/jobs", cookies={"helitune_token": forged_sid}).status_code == 401
         assert browser.post("/api/auth/logout").status_code == 204
         assert browser.get("/api/jobs").status_code == 401
+        # logging out ends the session itself: its cookie, replayed, no longer opens anything
+        assert httpx.get(guarded.client.base + "/api/jobs", cookies={"helitune_token": session}).status_code == 401
 
 
 @pytest.mark.parametrize("path", WEBSOCKETS)
