@@ -98,6 +98,9 @@ class Settings(BaseSettings):
         30.0, gt=0, le=3600, description="a request's headers and body must arrive within this, else the "
                                          "connection is closed (backend.core.server)")
     max_connections: int = Field(1000, ge=1, description="open connections beyond which uvicorn answers 503")
+    client_max_connections: int = Field(
+        200, ge=1, description="open connections one client (its address; a trusted proxy's are not counted) may "
+                               "hold; beyond, 503: one client's idle sockets cannot take them all")
     trusted_proxies: list[str] = Field(
         default_factory=list,
         description="addresses (or networks, 10.0.0.0/8) of reverse proxies whose X-Forwarded-For names the client; "

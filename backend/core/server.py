@@ -12,6 +12,8 @@ timer is off (a long simulation is not a stall), and a websocket upgrade takes i
 from __future__ import annotations
 
 import asyncio
+import ipaddress
+from collections import defaultdict
 from typing import Any
 
 import h11
@@ -22,15 +24,42 @@ from .config import Settings
 _COMPLETE = (h11.DONE, h11.MUST_CLOSE, h11.CLOSED, h11.SWITCHED_PROTOCOL, h11.ERROR)
 
 
+_REFUSAL = b"too many open connections from this client (HELITUNE_CLIENT_MAX_CONNECTIONS)\n"
+_TOO_MANY_CONNECTIONS = (b"HTTP/1.1 503 Service Unavailable\r\nRetry-After: 5\r\nContent-Type: text/plain\r\n"
+                         b"Content-Length: " + str(len(_REFUSAL)).encode() + b"\r\nConnection: close\r\n\r\n" + _REFUSAL)
+
+
 class RequestDeadlineProtocol(H11Protocol):
-    """uvicorn's h11 protocol, closing connections whose request stalls (see the module)."""
+    """uvicorn's h11 protocol, closing connections whose request stalls (see the module), and
+    refusing (503) a client's connection beyond HELITUNE_CLIENT_MAX_CONNECTIONS of its own, so
+    that one client holding idle sockets cannot take every one of HELITUNE_MAX_CONNECTIONS."""
 
     request_timeout = 30.0  # set per server by protocol_for(settings)
+    client_limit = 0  # 0: no per-client limit
+    exempt: tuple[Any, ...] = ()  # the trusted proxies' networks: their connections carry many clients
+    open_by_client: dict[str, int] = {}  # the server's own dict (protocol_for)
 
     def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
         self._deadline: asyncio.TimerHandle | None = None
+        self._counted: str | None = None
         super().connection_made(transport)
+        peer = transport.get_extra_info("peername")
+        host = peer[0] if isinstance(peer, tuple) and peer else None
+        if host is not None and self.client_limit and not self._exempt(host):
+            if self.open_by_client[host] >= self.client_limit:
+                transport.write(_TOO_MANY_CONNECTIONS)
+                transport.close()
+                return
+            self.open_by_client[host] += 1
+            self._counted = host
         self._arm()
+
+    def _exempt(self, host: str) -> bool:
+        try:
+            address = ipaddress.ip_address(host)
+        except ValueError:
+            return False
+        return any(address in network for network in self.exempt)
 
     def _arm(self) -> None:
         self._disarm()
@@ -63,12 +92,20 @@ class RequestDeadlineProtocol(H11Protocol):
 
     def connection_lost(self, exc: Exception | None) -> None:
         self._disarm()
+        if self._counted is not None:
+            self.open_by_client[self._counted] -= 1
+            if self.open_by_client[self._counted] <= 0:
+                del self.open_by_client[self._counted]
+            self._counted = None
         super().connection_lost(exc)
 
 
 def protocol_for(settings: Settings) -> type[RequestDeadlineProtocol]:
     return type("RequestDeadlineProtocol", (RequestDeadlineProtocol,),
-                {"request_timeout": settings.request_timeout_seconds})
+                {"request_timeout": settings.request_timeout_seconds,
+                 "client_limit": settings.client_max_connections,
+                 "exempt": tuple(ipaddress.ip_network(p) for p in settings.trusted_proxies),
+                 "open_by_client": defaultdict(int)})
 
 
 def uvicorn_options(settings: Settings) -> dict[str, Any]:

@@ -159,3 +159,49 @@ def test_heavy_estimates_leave_simulations_alone(estimating):
     assert all(int(a.headers["retry-after"]) >= 1 for a in answers if a.status_code == 429)
     p95 = statistics.quantiles(latencies, n=20)[-1]
     assert p95 < 1.0, f"simulate p95 {p95:.3f} s over {len(latencies)} requests while three estimates ran"
+
+
+def test_one_client_cannot_hold_every_connection(tmp_path_factory):
+    """A client (127.0.0.2) holding HELITUNE_CLIENT_MAX_CONNECTIONS idle sockets gets 503 for the
+    next one, while another client (127.0.0.1) still gets its answers; closing one frees a slot."""
+    import socket
+
+    server = serve(tmp_path_factory, "connections", workers=1, client_max_connections=5, max_connections=50)
+    live = next(server)
+    try:
+        held = []
+        for _ in range(5):
+            sock = socket.socket()
+            sock.bind(("127.0.0.2", 0))
+            sock.connect(("127.0.0.1", live.port))
+            held.append(sock)
+        extra = socket.socket()
+        extra.bind(("127.0.0.2", 0))
+        extra.settimeout(10)
+        extra.connect(("127.0.0.1", live.port))
+        answer = extra.recv(4096)
+        extra.close()
+        assert answer.startswith(b"HTTP/1.1 503") and b"HELITUNE_CLIENT_MAX_CONNECTIONS" in answer
+        assert b"Retry-After: 5" in answer
+        assert httpx.get(live.client.base + "/api/health", timeout=10).status_code == 200  # another client
+        held.pop().close()
+        with httpx.Client(transport=httpx.HTTPTransport(local_address="127.0.0.2"), timeout=10) as same:
+            assert wait_ok(lambda: same.get(live.client.base + "/api/health").status_code == 200)
+        for sock in held:
+            sock.close()
+    finally:
+        server.close()
+
+
+def wait_ok(check, seconds: float = 10.0) -> bool:
+    import time
+
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            if check():
+                return True
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.1)
+    return False
