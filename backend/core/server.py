@@ -83,7 +83,17 @@ class RequestDeadlineProtocol(H11Protocol):
 
     def handle_websocket_upgrade(self, event: h11.Request) -> None:
         self._disarm()
+        # the websocket protocol takes the transport over and this protocol never hears of its end:
+        # its slot goes now (websockets have their own per-client cap, HELITUNE_CLIENT_MAX_WEBSOCKETS)
+        self._release()
         super().handle_websocket_upgrade(event)
+
+    def _release(self) -> None:
+        if self._counted is not None:
+            self.open_by_client[self._counted] -= 1
+            if self.open_by_client[self._counted] <= 0:
+                del self.open_by_client[self._counted]
+            self._counted = None
 
     def on_response_complete(self) -> None:
         super().on_response_complete()
@@ -92,11 +102,7 @@ class RequestDeadlineProtocol(H11Protocol):
 
     def connection_lost(self, exc: Exception | None) -> None:
         self._disarm()
-        if self._counted is not None:
-            self.open_by_client[self._counted] -= 1
-            if self.open_by_client[self._counted] <= 0:
-                del self.open_by_client[self._counted]
-            self._counted = None
+        self._release()
         super().connection_lost(exc)
 
 

@@ -189,6 +189,31 @@ def test_one_client_cannot_hold_every_connection(tmp_path_factory):
             assert wait_ok(lambda: same.get(live.client.base + "/api/health").status_code == 200)
         for sock in held:
             sock.close()
+        # websockets come and go (a dashboard reconnects): each frees its connection's slot when it
+        # upgrades, so ten of them one after the other leave the client its five connections
+        for _ in range(10):
+            ws_sock = socket.socket()
+            ws_sock.bind(("127.0.0.2", 0))
+            ws_sock.settimeout(10)
+            ws_sock.connect(("127.0.0.1", live.port))
+            ws_sock.sendall(b"GET /ws/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                            b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n")
+            assert ws_sock.recv(4096).startswith(b"HTTP/1.1 101")
+            ws_sock.close()
+        with httpx.Client(transport=httpx.HTTPTransport(local_address="127.0.0.2"), timeout=10) as same:
+            assert wait_ok(lambda: all(same.get(live.client.base + "/api/health").status_code == 200
+                                       for _ in range(3)))
+        fresh = []
+        for _ in range(5):  # all five of its connections are its own again
+            sock = socket.socket()
+            sock.bind(("127.0.0.2", 0))
+            sock.settimeout(10)
+            sock.connect(("127.0.0.1", live.port))
+            sock.sendall(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+            fresh.append(sock)
+        assert all(sock.recv(4096).startswith(b"HTTP/1.1 200") for sock in fresh)
+        for sock in fresh:
+            sock.close()
     finally:
         server.close()
 
