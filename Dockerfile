@@ -49,7 +49,8 @@ ENV PATH=/app/.venv/bin:$PATH \
     HELITUNE_HOST=0.0.0.0
 
 VOLUME ["/data"]
-EXPOSE 8000 8080 8786 8787
+EXPOSE 8000 8786 8787
+# (viser listens on 127.0.0.1 inside and answers only the service: the 3D view is the service's /viewer/)
 HEALTHCHECK --interval=10s --timeout=6s --start-period=60s --retries=3 \
     CMD ["python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/health', timeout=5)"]
 CMD ["helitune", "serve", "--host", "0.0.0.0"]

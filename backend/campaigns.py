@@ -17,6 +17,7 @@ import secrets
 import threading
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from datetime import datetime, timezone
 from typing import Any
 
@@ -32,7 +33,7 @@ from heli_core.spec import upgrade
 
 from .core.config import Settings
 from .db import ACTIVE_STATUSES
-from .jobs import JobConflict, JobManager, JobNotFound, QueueFull
+from .jobs import JobConflict, JobManager, JobNotFound, NotYours, QueueFull
 from .campaign_schemas import AlgorithmProgress, CampaignCreate, CampaignPublic, CampaignRun
 from .schemas import JobPublic
 from .validation import domain_error, invalid, spec_limits
@@ -121,7 +122,7 @@ class CampaignManager:
     # -- requests -----------------------------------------------------------------------
 
     def create(self, config: CampaignConfig, requests: dict[str, dict[str, Any]], label: str | None,
-               client: str | None) -> CampaignPublic:
+               client: str | None, owner: str | None = None) -> CampaignPublic:
         if client is not None:
             active = sum(row["client"] == client for row in self.db.campaigns_with_status("running"))
             if active >= self.settings.client_max_active_campaigns:
@@ -132,7 +133,8 @@ class CampaignManager:
                                 "for a campaign's first run")
         if self.db.count_status("queued") >= self.settings.max_queued:
             raise QueueFull("the queue is full (HELITUNE_MAX_QUEUED): no room for a campaign's first run")
-        row = self.db.create_campaign(config.to_dict(), requests, len(config.planned()), time.time(), label, client)
+        row = self.db.create_campaign(config.to_dict(), requests, len(config.planned()), time.time(), label, client,
+                                      owner)
         self._advance(row["id"])
         return self.get(row["id"])
 
@@ -146,11 +148,15 @@ class CampaignManager:
         rows, total = self.db.list_campaigns(offset, limit)
         return [self._public(row) for row in rows], total
 
-    def cancel(self, campaign_id: int) -> CampaignPublic:
-        """No more runs; the queued and running ones are cancelled (the finished ones stay)."""
+    def cancel(self, campaign_id: int, may_change: Callable[[str | None], bool] | None = None) -> CampaignPublic:
+        """No more runs; the queued and running ones are cancelled (the finished ones stay).
+        `may_change(owner)` must allow it (else NotYours); None: the service itself."""
         row = self.db.get_campaign(campaign_id)
         if row is None:
             raise CampaignNotFound(campaign_id)
+        if may_change is not None and not may_change(row["owner"]):
+            raise NotYours(f"campaign {campaign_id} was started by another client: only it, or the holder of "
+                           f"HELITUNE_ADMIN_TOKEN, may cancel it")
         if row["status"] != "running":
             raise JobConflict(f"campaign {campaign_id} is already {row['status']}")
         runs = self.db.campaign_runs(campaign_id)
@@ -263,7 +269,7 @@ class CampaignManager:
             try:
                 self.jobs.submit(request, row["client"], on_created=lambda job_id, alg=alg, run=run, seed=seed:
                                  self.db.add_campaign_run(campaign_id, alg, run, seed, job_id),
-                                 label=f"campaign {campaign_id}: {alg} run {run}")
+                                 label=f"campaign {campaign_id}: {alg} run {run}", owner=row["owner"])
             except QueueFull as exc:  # the queue or the client is full: the next job end tries again
                 log.info("campaign %d waits: %s", campaign_id, exc)
                 break

@@ -20,9 +20,10 @@ import numpy as np
 STATUSES = ("queued", "running", "completed", "failed", "cancelled", "interrupted")
 ACTIVE_STATUSES = ("queued", "running")
 TERMINAL_STATUSES = ("completed", "failed", "cancelled", "interrupted")
-SCHEMA_VERSION = 5  # 2: jobs.attempts, jobs.client; 3: requests stored as OptimizationSpec (cost nested);
+SCHEMA_VERSION = 6  # 2: jobs.attempts, jobs.client; 3: requests stored as OptimizationSpec (cost nested);
 # 4: specs and campaigns stored before rig v2 name their profile "rig_v1" (heli_core.spec.upgrade);
 # 5: exact racing: evaluations.raced, iterations.raced and mean_is_bound, jobs.nraced (0 on older rows)
+# 6: jobs.owner and campaigns.owner (who submitted it, backend.api.security.caller_of; NULL on older rows)
 
 _STATUS_LIST = ", ".join(f"'{s}'" for s in STATUSES)
 SCHEMA = f"""
@@ -47,7 +48,8 @@ CREATE TABLE IF NOT EXISTS jobs (
     resumed_from INTEGER,
     attempts TEXT NOT NULL DEFAULT '[]' CHECK (json_valid(attempts)),
     client TEXT,
-    nraced INTEGER NOT NULL DEFAULT 0 CHECK (nraced >= 0)
+    nraced INTEGER NOT NULL DEFAULT 0 CHECK (nraced >= 0),
+    owner TEXT CHECK (owner IS NULL OR length(owner) <= 100)
 );
 CREATE INDEX IF NOT EXISTS jobs_by_status ON jobs (status, id);
 CREATE TABLE IF NOT EXISTS iterations (
@@ -112,6 +114,14 @@ def _racing_columns(conn: sqlite3.Connection) -> None:
                 conn.execute(f"ALTER TABLE {table} ADD COLUMN {column}")
 
 
+def _owner_columns(conn: sqlite3.Connection) -> None:
+    """Who submitted a job or campaign; a row stored before ownership has none (NULL: anyone may
+    cancel it, as anyone could when it was submitted)."""
+    for table in ("jobs", "campaigns"):
+        if conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (table,)).fetchone():
+            conn.execute(f"ALTER TABLE {table} ADD COLUMN owner TEXT CHECK (owner IS NULL OR length(owner) <= 100)")
+
+
 # from version n to n + 1: SQL statements, or a function of the connection (inside the transaction)
 MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
     1: ["ALTER TABLE jobs ADD COLUMN attempts TEXT NOT NULL DEFAULT '[]' CHECK (json_valid(attempts))",
@@ -119,6 +129,7 @@ MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
     2: [_specs_from_requests],
     3: [_specs_from_requests],
     4: [_racing_columns],
+    5: [_owner_columns],
 }
 # raced: the iteration's evaluations that stopped early; mean_is_bound: mean_cost counts one (a lower bound)
 HISTORY_COLUMNS = ("iteration", "best_cost", "mean_cost", "nfev", "elapsed", "t", "raced", "mean_is_bound")
@@ -141,7 +152,8 @@ CREATE TABLE IF NOT EXISTS campaigns (
     finished_at REAL,
     cancel_requested INTEGER NOT NULL DEFAULT 0 CHECK (cancel_requested IN (0, 1)),
     client TEXT,
-    message TEXT
+    message TEXT,
+    owner TEXT CHECK (owner IS NULL OR length(owner) <= 100)
 );
 CREATE TABLE IF NOT EXISTS campaign_runs (
     campaign_id INTEGER NOT NULL REFERENCES campaigns (id) ON DELETE CASCADE,
@@ -265,14 +277,14 @@ class Database:
     # -- jobs ------------------------------------------------------------------------
 
     def create_job(self, request: Mapping[str, Any], created_at: float, client: str | None = None,
-                   label: str | None = None) -> sqlite3.Row:
+                   label: str | None = None, owner: str | None = None) -> sqlite3.Row:
         """Store a job: its spec (OptimizationSpec.to_dict) as is, queued."""
         with self.transaction() as conn:
             cursor = conn.execute(
-                "INSERT INTO jobs (label, status, request, iterations, created_at, client) "
-                "VALUES (?, 'queued', ?, ?, ?, ?)",
+                "INSERT INTO jobs (label, status, request, iterations, created_at, client, owner) "
+                "VALUES (?, 'queued', ?, ?, ?, ?, ?)",
                 (label, json.dumps(request, allow_nan=False), int(request["iterations"]), created_at,
-                 client),
+                 client, owner),
             )
             return conn.execute("SELECT * FROM jobs WHERE id = ?", (cursor.lastrowid,)).fetchone()
 
@@ -395,15 +407,16 @@ class Database:
     # -- campaigns -------------------------------------------------------------------
 
     def create_campaign(self, config: Mapping[str, Any], job_requests: Mapping[str, Any], planned: int,
-                        created_at: float, label: str | None = None, client: str | None = None) -> sqlite3.Row:
+                        created_at: float, label: str | None = None, client: str | None = None,
+                        owner: str | None = None) -> sqlite3.Row:
         """`config` is CampaignConfig.to_dict(); `job_requests` the normalized job request of each
         algorithm (seed and label set per run), so a restart with other limits creates the same runs."""
         with self.transaction() as conn:
             cursor = conn.execute(
-                "INSERT INTO campaigns (label, status, config, job_requests, planned, created_at, client) "
-                "VALUES (?, 'running', ?, ?, ?, ?, ?)",
+                "INSERT INTO campaigns (label, status, config, job_requests, planned, created_at, client, owner) "
+                "VALUES (?, 'running', ?, ?, ?, ?, ?, ?)",
                 (label, json.dumps(config, allow_nan=False), json.dumps(job_requests, allow_nan=False), planned,
-                 created_at, client))
+                 created_at, client, owner))
             return conn.execute("SELECT * FROM campaigns WHERE id = ?", (cursor.lastrowid,)).fetchone()
 
     def get_campaign(self, campaign_id: int) -> sqlite3.Row | None:

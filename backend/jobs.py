@@ -48,6 +48,10 @@ class QueueFull(RuntimeError):
     pass
 
 
+class NotYours(PermissionError):
+    """The caller did not submit it and is not the admin (403)."""
+
+
 def make_job_executor(settings: Settings) -> JobExecutor:
     """Local worker processes, or the Dask cluster at HELITUNE_DASK_SCHEDULER."""
     if settings.dask_scheduler:
@@ -153,7 +157,8 @@ class JobManager:
         return [JobPublic.from_row(row) for row in rows], total
 
     def submit(self, request: dict[str, Any], client: str | None = None,
-               on_created: Callable[[int], None] | None = None, label: str | None = None) -> JobPublic:
+               on_created: Callable[[int], None] | None = None, label: str | None = None,
+               owner: str | None = None) -> JobPublic:
         """Store a job's spec (backend.validation.normalize_job) and queue it;
         `on_created(job_id)` runs in the same transaction as the insert (a campaign links its run)."""
         queued = self.db.count_status("queued")
@@ -163,7 +168,7 @@ class JobManager:
             raise QueueFull(f"this client has {active} queued or running jobs (HELITUNE_CLIENT_MAX_ACTIVE_JOBS); "
                             f"wait for one to end or cancel one")
         with self.db.transaction():
-            row = self.db.create_job(request, time.time(), client, label)
+            row = self.db.create_job(request, time.time(), client, label, owner)
             if on_created is not None:
                 on_created(row["id"])
         self.executor.submit(JobSpec(row["id"], request, None, self.settings.checkpoint_seconds))
@@ -171,10 +176,15 @@ class JobManager:
         self._publish_list(job)
         return job
 
-    def cancel(self, job_id: int) -> JobPublic:
+    def cancel(self, job_id: int, may_change: Callable[[str | None], bool] | None = None) -> JobPublic:
+        """Cancel it; `may_change(owner)` (a caller's, backend.api.security.Caller.may_change) must
+        allow it, else NotYours; None: the service itself (a campaign cancelling its runs)."""
         row = self.db.get_job(job_id)
         if row is None:
             raise JobNotFound(job_id)
+        if may_change is not None and not may_change(row["owner"]):
+            raise NotYours(f"job {job_id} was submitted by another client: only it, or the holder of "
+                           f"HELITUNE_ADMIN_TOKEN, may cancel it")
         if row["status"] in TERMINAL_STATUSES:
             raise JobConflict(f"job {job_id} is already {row['status']}")
         with self.db.transaction():

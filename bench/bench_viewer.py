@@ -54,7 +54,7 @@ def measure(fps: float, seconds: float, runs, browser_path: str | None) -> dict[
     pw = browser = None
     try:
         svc.load(*runs, autoplay=False)
-        probe = ViserProbe(svc.url)
+        probe = ViserProbe(svc.url, svc.upstream_headers)
         if browser_path:
             from playwright.sync_api import sync_playwright
             pw = sync_playwright().start()

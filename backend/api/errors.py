@@ -12,13 +12,17 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from heli_core.cost import COST_FIELD_NAMES
 from heli_core.errors import FieldError
 
-from ..jobs import JobConflict, JobNotFound, QueueFull
+from ..jobs import JobConflict, JobNotFound, NotYours, QueueFull
 
 # error responses for the OpenAPI document
 NOT_FOUND = {404: {"description": "unknown job id", "content": {"application/json": {
     "example": {"detail": "job 42 not found"}}}}}
 CONFLICT = {409: {"description": "the job's state does not allow it", "content": {"application/json": {
     "example": {"detail": "job 3 is already completed"}}}}}
+NOT_YOURS = {403: {"description": "submitted by another client (the caller is neither it nor the admin token)",
+                   "content": {"application/json": {"example": {
+                       "detail": "job 3 was submitted by another client: only it, or the holder of "
+                                 "HELITUNE_ADMIN_TOKEN, may cancel it"}}}}}
 TOO_LARGE = {413: {"description": "body over HELITUNE_MAX_BODY_BYTES"}}
 QUEUE_FULL = {429: {"description": "HELITUNE_MAX_QUEUED jobs are already waiting, or this client has "
                                    "HELITUNE_CLIENT_MAX_ACTIVE_JOBS queued or running; see Retry-After",
@@ -76,6 +80,10 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(JobConflict)
     async def conflict(request: Request, exc: JobConflict) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=409)
+
+    @app.exception_handler(NotYours)
+    async def not_yours(request: Request, exc: NotYours) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=403)
 
     @app.exception_handler(QueueFull)
     async def queue_full(request: Request, exc: QueueFull) -> JSONResponse:

@@ -9,6 +9,12 @@ see Settings.check_exposure) everything is open, as on any local tool. Websocket
 `Origin` (a browser always sends it) against the service's own origin and
 HELITUNE_ALLOWED_ORIGINS, so no other web page can read the streams. The token is compared in
 constant time and never logged (it travels in headers, never in a URL).
+
+Ownership (docs/RELIABILITY.md, "Who may do what"): a job or campaign records who submitted it
+(`caller_of`), and only that caller, or the holder of HELITUNE_ADMIN_TOKEN, may cancel it. A
+browser is its `helitune_client` cookie (a random id the dashboard page hands out, kept across
+restarts and logins, stored only as a hash); without one, a login session is itself; a script
+with the shared token is "the token"; on a service without a token, a script is "local".
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import hashlib
 import hmac
 import re
 import secrets
+from dataclasses import dataclass
+from http.cookies import SimpleCookie
 from typing import Annotated
 from urllib.parse import urlsplit
 
@@ -32,6 +40,9 @@ from .denial import deny
 from .errors import MALFORMED
 
 TOKEN_COOKIE = "helitune_token"
+CLIENT_COOKIE = "helitune_client"  # who a browser is (ownership), not a credential
+CLIENT_COOKIE_MAX_AGE = 400 * 86400  # the longest a browser keeps a cookie (RFC 6265bis)
+_CLIENT_ID = re.compile(r"[A-Za-z0-9_-]{32,128}")
 _HOST_CHARS = re.compile(r"[A-Za-z0-9.\-:\[\]]{1,255}")  # a Host header fit to quote in the CSP
 _bearer = HTTPBearer(auto_error=False, description="HELITUNE_TOKEN, when the service has one")
 _cookie = APIKeyCookie(name=TOKEN_COOKIE, auto_error=False, description="set by POST /api/auth/login")
@@ -75,6 +86,48 @@ def session_valid(connection: HTTPConnection, value: str) -> bool:
         sid not in getattr(connection.app.state, "revoked_sessions", ())
 
 
+def _bearer_value(connection: HTTPConnection) -> str | None:
+    scheme, _, value = connection.headers.get("authorization", "").partition(" ")
+    return value.strip() if scheme.lower() == "bearer" and value.strip() else None
+
+
+def is_admin(connection: HTTPConnection) -> bool:
+    """Whether the request carries HELITUNE_ADMIN_TOKEN as its bearer (constant-time)."""
+    admin = _settings(connection).admin_token
+    presented = _bearer_value(connection)
+    return admin is not None and presented is not None and secrets.compare_digest(
+        presented.encode(), admin.get_secret_value().encode())
+
+
+@dataclass(frozen=True)
+class Caller:
+    """Who a request is, for ownership: `owner` is what a job it submits records."""
+    owner: str
+    admin: bool = False
+
+    def may_change(self, owner: str | None) -> bool:
+        """The submitter, the admin, or anyone for a row stored before ownership (owner NULL)."""
+        return self.admin or owner is None or owner == self.owner
+
+
+def _digest(kind: str, value: str) -> str:
+    return f"{kind}:{hashlib.sha256(value.encode()).hexdigest()[:32]}"
+
+
+def caller_of(connection: HTTPConnection) -> Caller:
+    """The admin token; else a browser's client cookie; else its login session; else the shared
+    token; else (a service without a token) "local"."""
+    if is_admin(connection):
+        return Caller("admin", admin=True)
+    client = connection.cookies.get(CLIENT_COOKIE)
+    if client and _CLIENT_ID.fullmatch(client):
+        return Caller(_digest("client", client))
+    session = connection.cookies.get(TOKEN_COOKIE)
+    if session and session_valid(connection, session):
+        return Caller(_digest("session", session.partition(".")[0]))
+    return Caller("token" if _settings(connection).token is not None else "local")
+
+
 def presented_token(connection: HTTPConnection) -> tuple[str | None, bool]:
     """The bearer token a request carries, or (with from_cookie True) its session cookie."""
     scheme, _, value = connection.headers.get("authorization", "").partition(" ")
@@ -93,6 +146,8 @@ def authenticated(connection: HTTPConnection) -> tuple[bool, bool]:
     presented, from_cookie = presented_token(connection)
     if presented is None:
         return False, False
+    if not from_cookie and is_admin(connection):
+        return True, False
     return (session_valid(connection, presented) if from_cookie else token_matches(settings, presented)), from_cookie
 
 
@@ -197,6 +252,22 @@ def content_security_policy(host: str) -> str:
             "form-action 'self'; frame-ancestors 'none'")
 
 
+def _new_client_cookie(scope: Scope) -> bytes | None:
+    """A page asked without a client id gets one (Set-Cookie), so the browser's jobs are its own."""
+    present = HTTPConnection(scope).cookies.get(CLIENT_COOKIE)
+    if present and _CLIENT_ID.fullmatch(present):
+        return None
+    app = scope.get("app")
+    settings = getattr(getattr(app, "state", None), "settings", None)
+    cookie = SimpleCookie()
+    cookie[CLIENT_COOKIE] = secrets.token_urlsafe(32)
+    morsel = cookie[CLIENT_COOKIE]
+    morsel.update({"path": "/", "max-age": str(CLIENT_COOKIE_MAX_AGE), "httponly": True, "samesite": "Strict"})
+    if scope.get("scheme") == "https" or getattr(settings, "cookie_secure", False):
+        morsel["secure"] = True
+    return morsel.OutputString().encode("latin-1")
+
+
 class SecurityHeaders:
     """nosniff and a referrer policy on every response; the CSP on pages (not the API, not the
     proxied 3D view, whose page sets its own frame policy, not FastAPI's /docs and /redoc, which
@@ -212,6 +283,7 @@ class SecurityHeaders:
             return
         with_csp = not scope["path"].startswith(self.skip_csp)
         host = next((v.decode("latin-1") for k, v in scope["headers"] if k == b"host"), "")
+        client_cookie = _new_client_cookie(scope) if with_csp else None
 
         async def send_with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":
@@ -222,6 +294,8 @@ class SecurityHeaders:
                     extra += [(b"content-security-policy", content_security_policy(host).encode("latin-1")),
                               (b"x-frame-options", b"DENY")]
                 headers += [(k, v) for k, v in extra if k not in names]
+                if client_cookie is not None:
+                    headers.append((b"set-cookie", client_cookie))
                 message = {**message, "headers": headers}
             await send(message)
 

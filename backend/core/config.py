@@ -6,7 +6,7 @@ import ipaddress
 import os
 from pathlib import Path
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from ..db import MAX_EVALUATIONS_PER_JOB
@@ -86,6 +86,9 @@ class Settings(BaseSettings):
     token: SecretStr | None = Field(
         None, description="shared secret every job, simulate, viewer and websocket request must carry "
                           "(Bearer header or the login cookie); required when host is not loopback")
+    admin_token: SecretStr | None = Field(
+        None, description="a second secret whose holder may cancel any client's job or campaign (others get 403 "
+                          "on what they did not submit); it also passes wherever the token does; unset: no one may")
     allowed_hosts: list[str] | None = Field(
         None, description="Host headers accepted (TrustedHostMiddleware); default: the loopback names "
                           "and the bound host ('*' when bound to a wildcard address, where the token guards)")
@@ -126,10 +129,19 @@ class Settings(BaseSettings):
     client_max_active_campaigns: int = Field(4, ge=1, description="running campaigns one client may have; "
                                                                    "beyond: 429")
 
-    @field_validator("token")
+    @field_validator("token", "admin_token")
     @classmethod
     def _blank_token_is_none(cls, value: SecretStr | None) -> SecretStr | None:
         return None if value is None or not value.get_secret_value().strip() else value
+
+    @model_validator(mode="after")
+    def _admin_token_of_its_own(self) -> "Settings":
+        """The admin token must not be the shared one: every token holder would be the admin."""
+        if self.admin_token is not None and self.token is not None and \
+                self.admin_token.get_secret_value() == self.token.get_secret_value():
+            raise ValueError("admin_token: HELITUNE_ADMIN_TOKEN must differ from HELITUNE_TOKEN "
+                             "(else every holder of the shared token may cancel anyone's jobs)")
+        return self
 
     @field_validator("allowed_hosts", "allowed_origins", "cors_origins", "trusted_proxies", mode="before")
     @classmethod

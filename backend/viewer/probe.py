@@ -34,7 +34,7 @@ def decode_window(raw: bytes) -> list[dict[str, Any]]:
 class ViserProbe:
     """Connect to ``ws_url`` in a background thread; ``close()`` to disconnect."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, headers: dict[str, str] | None = None) -> None:
         self.url = url.replace("http://", "ws://")
         self.nodes: set[str] = set()
         self.orientations: dict[str, tuple[float, ...]] = {}
@@ -45,7 +45,8 @@ class ViserProbe:
         self._lock = threading.Lock()
         self._closed = threading.Event()
         self._ws = websockets.sync.client.connect(
-            self.url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None, open_timeout=10)
+            self.url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None, open_timeout=10,
+            additional_headers=headers)  # viser's own port wants ViewerService.upstream_headers
         camera = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, -3.0, 2.0), fov=1.0,
                                      near=0.01, far=100.0, image_height=480, image_width=640,
                                      look_at=(0.0, 0.0, 0.5), up_direction=(0.0, 0.0, 1.0))

@@ -23,13 +23,13 @@ import time
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-import numpy as np
 import viser
 
 from heli_core.scenarios import get_scenario
 from heli_core.simulate import SimulationResult
 
 from . import model as M
+from .guard import SECRET_HEADER, guarded_serve, new_secret
 from .scene import PALETTE, HelicopterNodes, build_helicopter, build_stage, offsets
 
 log = logging.getLogger("helitune.viewer")
@@ -87,6 +87,7 @@ class ViewerService:
         self.frames_sent = 0
         self._server: viser.ViserServer | None = None
         self._port: int | None = None
+        self._secret: str | None = None
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._wake = threading.Event()
@@ -117,6 +118,11 @@ class ViewerService:
         return self._port
 
     @property
+    def upstream_headers(self) -> dict[str, str]:
+        """What a request to viser's port must carry (the proxy's, and tests' probes)."""
+        return {SECRET_HEADER: self._secret} if self._secret is not None else {}
+
+    @property
     def url(self) -> str | None:
         if self._port is None:
             return None
@@ -128,7 +134,9 @@ class ViewerService:
             return self
         if in_worker_process():
             raise ViewerError("the viser server runs in the service process only, not in a worker")
-        server = viser.ViserServer(host=self.host, port=self.requested_port, label=self.label, verbose=False)
+        self._secret = new_secret()  # only the proxy may reach viser's port (backend.viewer.guard)
+        with guarded_serve(self._secret):
+            server = viser.ViserServer(host=self.host, port=self.requested_port, label=self.label, verbose=False)
         self._server = server
         self._port = server.get_port()
         # offline and local: no share button, and a client's share request opens no tunnel
@@ -346,8 +354,8 @@ class ViewerService:
         for name, ref, err in (("roll ε", "eps_d", "e_eps"), ("pitch θ", "theta_d", "e_theta"), ("yaw ψ", "psi_d", "e_psi")):
             key = {"eps_d": "eps", "theta_d": "theta", "psi_d": "psi"}[ref]
             rows.append(f"| {name} | " + " | ".join(_deg(r.traj.angles[key][i]) for r, i in samples) + " |")
-            rows.append(f"| ref | " + " | ".join(_deg(r.traj.angles[ref][i]) for r, i in samples) + " |")
-            rows.append(f"| error | " + " | ".join(_deg(r.traj.angles[err][i]) for r, i in samples) + " |")
+            rows.append("| ref | " + " | ".join(_deg(r.traj.angles[ref][i]) for r, i in samples) + " |")
+            rows.append("| error | " + " | ".join(_deg(r.traj.angles[err][i]) for r, i in samples) + " |")
         for name, applied, demanded, flags in (("front F_f", "F_f", "F_f_demand", "saturated_front"),
                                                ("back F_b", "F_b", "F_b_demand", "saturated_back")):
             rows.append(f"| {name} | " + " | ".join(

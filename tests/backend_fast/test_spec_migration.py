@@ -90,3 +90,19 @@ def test_opening_the_migrated_file_again_changes_nothing(migrated, tmp_path):
     again = Database(path)
     assert [tuple(r) for r in again._conn.execute("SELECT id, request FROM jobs ORDER BY id")] == before
     again.close()
+
+
+def test_old_jobs_and_campaigns_gain_an_empty_owner_that_lets_anyone_cancel(migrated, tmp_path):
+    """Schema 6's owner columns, as a new file has them, and NULL on every older row: submitted when
+    anyone could cancel anything, they stay so (backend.api.security.Caller.may_change)."""
+    from backend.api.security import Caller
+
+    fresh = Database(tmp_path / "fresh.sqlite")
+    for table in ("jobs", "campaigns"):
+        def columns(db):
+            return [tuple(r)[1:] for r in db._conn.execute(f"PRAGMA table_info({table})")]
+        assert columns(migrated) == columns(fresh), table
+        owners = {r[0] for r in migrated._conn.execute(f"SELECT owner FROM {table}")}
+        assert owners == {None}, (table, owners)
+    fresh.close()
+    assert Caller("client:someone").may_change(None) and not Caller("client:someone").may_change("client:other")

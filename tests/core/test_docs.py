@@ -43,3 +43,11 @@ def test_every_option_or_preset_docs_paper_names_for_a_gap_exists():
     named = {name for line in rows for name in re.findall(r"`([a-z_]+)`", line.split("|")[3])}
     named -= {"input_scaling", "filtered", "inertia_only", "torque", "mann_whitney", "pid"}  # values, not names
     assert named and named <= known, named - known
+
+
+def test_readme_names_every_benchmark_and_benchmarks_md_each_one_it_records():
+    """A bench script a newcomer cannot find from README is one nobody reruns (bench_race_probe.py
+    was missing from the list)."""
+    readme = (ROOT / "README.md").read_text()
+    missing = [p.name for p in sorted((ROOT / "bench").glob("*.py")) if f"bench/{p.name}" not in readme]
+    assert not missing, f"README.md does not name {missing}"

@@ -67,6 +67,18 @@ def create_job(api, **overrides) -> dict:
     return response.json()
 
 
+def create_job_as_browser(page, **overrides) -> dict:
+    """Submit as the page's browser (its helitune_client cookie), so the page may cancel it: a job
+    is its submitter's (docs/RELIABILITY.md, "Who may do what"); `create_job(api)` is a script's."""
+    if not any(c["name"] == "helitune_client" for c in page.context.cookies()):
+        assert page.request.get(page.base).ok  # the dashboard page hands out the browser's client id
+    body = {"algorithm": "pso", "iterations": 20, "population": 8, "seed": 1, "options": dict(SHORT)}
+    body.update(overrides)
+    response = page.request.post(page.base + "api/jobs", data=nest_cost(body))
+    assert response.status == 201, response.text()
+    return response.json()
+
+
 def wait_job(api, job_id: int, statuses=("completed", "failed", "cancelled", "interrupted"), timeout=90.0) -> dict:
     return wait_until(lambda: (j := api.get(f"api/jobs/{job_id}").json())["status"] in statuses and j,
                       timeout, f"job {job_id} to reach {statuses}", interval=0.2)

@@ -12,8 +12,8 @@ import statistics
 
 import pytest
 
-from dashboard_support import (ARTIFACTS, SHORT, create_job, open_dashboard, points_seen, record_points, screenshot,
-                               wait_job, wait_until)
+from dashboard_support import (ARTIFACTS, SHORT, create_job, create_job_as_browser, open_dashboard, points_seen,
+                               record_points, screenshot, wait_job, wait_until)
 
 pytestmark = pytest.mark.browser
 
@@ -76,7 +76,7 @@ def test_start_a_job_watch_it_converge_and_finish(page, api):
 
 
 def test_job_running_at_page_open_is_picked_up_and_can_be_cancelled(page, api):
-    job = create_job(api, iterations=2000, population=10, label="long running")
+    job = create_job_as_browser(page, iterations=2000, population=10, label="long running")
     wait_until(lambda: api.get(f"api/jobs/{job['id']}").json()["status"] == "running", 60, "the job to run")
     open_dashboard(page)
     row = page.locator(f"#job-row-{job['id']}")
@@ -101,6 +101,21 @@ def test_job_running_at_page_open_is_picked_up_and_can_be_cancelled(page, api):
     page.evaluate("async (job) => (await import('./js/store.js')).putJob(job)", stale)
     page.wait_for_timeout(200)
     assert page.get_attribute(f"#job-row-{job['id']}", "data-status") == "cancelled"
+
+
+def test_a_job_another_client_submitted_is_not_the_pages_to_cancel(page, api, console):
+    """A script's job: the page's Cancel is refused (403) with the reason, and the job runs on."""
+    console.allow(r"status of 403")
+    job = create_job(api, iterations=2000, population=10, label="a script's job")
+    try:
+        open_dashboard(page)
+        page.locator(f"#job-row-{job['id']}").get_by_role("button", name=f"Cancel job {job['id']}").click()
+        page.wait_for_function("(id) => document.querySelector('#jobs-status').textContent.includes("
+                               "`Could not cancel job #${id}`)", arg=job["id"])
+        assert "submitted by another client" in page.inner_text("#jobs-status")
+        assert api.get(f"api/jobs/{job['id']}").json()["cancel_requested"] is False
+    finally:
+        assert api.delete(f"api/jobs/{job['id']}").status_code == 200
 
 
 def test_bad_values_are_named_all_at_once_and_each_once(page, api, console):

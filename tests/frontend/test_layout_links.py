@@ -11,7 +11,7 @@ import re
 
 import pytest
 
-from dashboard_support import REPO, create_job, open_dashboard, screenshot, wait_job
+from dashboard_support import REPO, create_job, create_job_as_browser, open_dashboard, screenshot, wait_job
 
 pytestmark = pytest.mark.browser
 
@@ -241,7 +241,7 @@ def test_status_lines_follow_the_job(page, api):
     page.click("#start-job")
     page.wait_for_function("() => /Job #\\d+ submitted: completed, best RMSE [0-9.e+-]+ rad\\./"
                            ".test(document.querySelector('#job-form-status').textContent)", timeout=90_000)
-    long = create_job(api, iterations=2000, population=10)
+    long = create_job_as_browser(page, iterations=2000, population=10)
     page.wait_for_selector(f"#job-row-{long['id']}")
     page.get_by_role("button", name=f"Cancel job {long['id']}").click()
     page.wait_for_function(f"() => document.querySelector('#jobs-status').textContent === 'Job #{long['id']} cancelled.'",

@@ -10,7 +10,6 @@ rules JSON Schema cannot state are the only bodies filtered out (schemathesis_ho
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -18,10 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.backend.conftest import LiveServer, make_settings
 from tests.frontend.dashboard_support import free_port
 
-from .conftest import TOKEN
+from .conftest import TOKEN, serve
 
 ROOT = Path(__file__).resolve().parents[2]
 REPORT_DIR = ROOT / "test-artifacts" / "reliability"
@@ -31,19 +29,10 @@ MAX_TIME = int(os.environ.get("HELITUNE_SCHEMATHESIS_SECONDS", "120"))
 
 @pytest.fixture(scope="module")
 def contract_server(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("schemathesis")
-    (tmp / "frontend").mkdir()
-    (tmp / "frontend" / "index.html").write_text("<!doctype html><title>HeliTune test</title>")
-    live = LiveServer(make_settings(tmp, workers=1, token=TOKEN, max_iterations=5, max_population=10,
-                                    max_queued=100_000, client_max_active_campaigns=100_000, viewer_enabled=True,
-                                    max_campaign_cpu_hours=1e12,  # the CPU bound: test_campaigns.py tests it
-                                    viser_port=free_port(), max_robustness_draws=5))
-    live.client.http.headers["authorization"] = f"Bearer {TOKEN}"
-    live.start()
-    try:
-        yield live
-    finally:
-        live.stop()
+    yield from serve(tmp_path_factory, "schemathesis", bearer=TOKEN, workers=1, token=TOKEN, max_iterations=5,
+                     max_population=10, max_queued=100_000, client_max_active_campaigns=100_000, viewer_enabled=True,
+                     max_campaign_cpu_hours=1e12,  # the CPU bound: test_campaigns.py tests it
+                     viser_port=free_port(), max_robustness_draws=5)
 
 
 def test_the_service_keeps_its_openapi_contract(contract_server, tmp_path):

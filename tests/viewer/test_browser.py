@@ -1,21 +1,35 @@
 """The viser page in headless Chromium: a canvas, a connected client, frames arriving, a screenshot.
 
-Chromium is the system one (/usr/bin/chromium, never downloaded), WebGL through SwiftShader.
-The screenshots land in test-artifacts/ (gitignored).
+As a browser reaches it: through a real service's /viewer/ (viser's own port answers only that
+proxy: backend/viewer/guard.py). Chromium is the system one (/usr/bin/chromium, never
+downloaded), WebGL through SwiftShader. The screenshots land in test-artifacts/ (gitignored).
 """
 
 from __future__ import annotations
-
-import time
 
 import pytest
 
 from viewer_support import ARTIFACTS, hide_notifications, wait_until
 
+from tests.backend.conftest import LiveServer, free_socket, make_settings
+
 pytestmark = pytest.mark.browser
 
 
-def test_viser_page_shows_the_scene_and_counts_the_client(browser, service, sims):
+@pytest.fixture
+def served(tmp_path):
+    """A service with its 3D view; (its viewer, the page's URL through the service)."""
+    with free_socket() as sock:
+        viser_port = sock.getsockname()[1]
+    live = LiveServer(make_settings(tmp_path, workers=1, viewer_enabled=True, viser_port=viser_port)).start()
+    try:
+        yield live.app.state.viewer, f"{live.client.base}/viewer/"
+    finally:
+        live.stop()
+
+
+def test_viser_page_shows_the_scene_and_counts_the_client(browser, served, sims):
+    service, url = served
     service.load(sims["fuzzy"], sims["pid"], autoplay=False)
     service.seek(3.0)
     page = browser.new_page(viewport={"width": 1280, "height": 800})
@@ -29,7 +43,7 @@ def test_viser_page_shows_the_scene_and_counts_the_client(browser, service, sims
             return float("nan")
 
     try:
-        page.goto(service.url)
+        page.goto(url)
         page.wait_for_selector("canvas", state="attached", timeout=30_000)
         assert wait_until(lambda: len(service.server.get_clients()) >= 1)
         assert service.status()["clients"] >= 1

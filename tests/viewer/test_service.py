@@ -82,7 +82,7 @@ def test_a_busy_port_is_skipped_and_the_real_port_read_back(free_port):
         with ViewerService(port=port) as svc:
             assert svc.port is not None and svc.port != port
             assert svc.url.endswith(f":{svc.port}")
-            probe = ViserProbe(svc.url)  # the page is really served there
+            probe = ViserProbe(svc.url, svc.upstream_headers)  # the page is really served there
             try:
                 assert probe.wait_for(lambda p: p.windows > 0)
             finally:
@@ -146,7 +146,7 @@ def test_rotors_spin_with_their_thrust(service, sims):
 def test_clients_receive_the_animation_and_a_reconnecting_one_gets_the_current_scene(service, sims):
     a, b = sims["fuzzy"], sims["pid"]
     service.load(a, b, autoplay=False)
-    first, second = ViserProbe(service.url), ViserProbe(service.url)
+    first, second = (ViserProbe(service.url, service.upstream_headers) for _ in range(2))
     try:
         assert first.wait_for(lambda p: len(service.server.get_clients()) == 2)
         assert service.status()["clients"] == 2
@@ -167,7 +167,7 @@ def test_clients_receive_the_animation_and_a_reconnecting_one_gets_the_current_s
         second.close()
     # a client that connects now (a reload) gets the current scene and poses
     service.seek(4.0)
-    again = ViserProbe(service.url)
+    again = ViserProbe(service.url, service.upstream_headers)
     try:
         want = expected_poses(b, 4.0)
         assert again.wait_for(lambda p: set(service.node_names()) <= p.nodes
@@ -258,7 +258,7 @@ def test_a_rotor_disc_turns_red_while_its_thrust_is_held_at_the_limit(service):
     t_clipped, t_free = res.time[np.argmax(clipped)], res.time[np.argmax(free)]
     service.load(res, autoplay=False)
     disc = "/a/heli/travel/elevation/pitch/front/disc"
-    probe = ViserProbe(service.url)
+    probe = ViserProbe(service.url, service.upstream_headers)
     try:
         service.seek(float(t_clipped))
         assert tuple(service.node(disc).color) == SATURATED_COLOR

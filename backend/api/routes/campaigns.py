@@ -21,9 +21,9 @@ from ...campaigns import CampaignManager, normalize_campaign
 from ...jobs import JobConflict
 from ...core.config import MAX_SQLITE_INT
 from ..deps import SettingsDep
-from ..errors import CONFLICT, QUEUE_FULL, TOO_LARGE
+from ..errors import CONFLICT, NOT_YOURS, QUEUE_FULL, TOO_LARGE
 from ..fairness import TOO_MANY, client_of, simulate_rate, socket_slot, too_many
-from ..security import admit_websocket
+from ..security import admit_websocket, caller_of
 from .streams import _client_gone, not_found, relay_until_final
 
 router = APIRouter(prefix="/api", tags=["campaigns"])
@@ -63,7 +63,7 @@ async def _report(campaigns: CampaignManager, request: Request, campaign_id: int
 async def create_campaign(body: CampaignCreate, request: Request, campaigns: CampaignsDep,
                           settings: SettingsDep) -> CampaignPublic:
     config, requests = normalize_campaign(body, settings)
-    return campaigns.create(config, requests, body.label, client_of(request))
+    return campaigns.create(config, requests, body.label, client_of(request), caller_of(request).owner)
 
 
 @router.post("/campaign-estimate", response_model=CampaignEstimate, summary="How long a campaign would take",
@@ -164,9 +164,9 @@ def _json(data: Any) -> str:
 @router.delete("/campaigns/{campaign_id}", response_model=CampaignPublic, summary="Cancel a campaign's remaining runs",
                description="No further run starts; queued runs are cancelled at once, running ones after their "
                            "current iteration; completed runs stay (tables and report still answer).",
-               responses={**NOT_FOUND, **CONFLICT})
-async def cancel_campaign(campaign_id: CampaignId, campaigns: CampaignsDep) -> CampaignPublic:
-    return campaigns.cancel(campaign_id)
+               responses={**NOT_FOUND, **NOT_YOURS, **CONFLICT})
+async def cancel_campaign(campaign_id: CampaignId, request: Request, campaigns: CampaignsDep) -> CampaignPublic:
+    return campaigns.cancel(campaign_id, caller_of(request).may_change)
 
 
 @ws_router.websocket("/ws/campaigns/{campaign_id}")

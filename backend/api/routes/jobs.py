@@ -23,8 +23,9 @@ from heli_core.options import DEFAULT_PROFILE, profile_scenarios
 from ...schemas import Cost, CostDescription, IterationItem, JobCreate, JobList, JobPublic, ProfileName, Status
 from ...validation import invalid, normalize_job
 from ..deps import JobsDep, SettingsDep
-from ..errors import CONFLICT, NOT_FOUND, QUEUE_FULL, TOO_LARGE
+from ..errors import CONFLICT, NOT_FOUND, NOT_YOURS, QUEUE_FULL, TOO_LARGE
 from ..fairness import TOO_MANY, client_of, simulate_rate
+from ..security import caller_of
 
 router = APIRouter(prefix="/api", tags=["jobs"])
 service_router = APIRouter(prefix="/api", tags=["service"])  # public: no token needed
@@ -36,7 +37,8 @@ JobId = Annotated[int, Path(ge=1, le=MAX_SQLITE_INT, description="job id")]
                          "process when one is free (status queued until then).",
              responses={**QUEUE_FULL, **TOO_LARGE})
 async def create_job(body: JobCreate, request: Request, jobs: JobsDep, settings: SettingsDep) -> JobPublic:
-    return jobs.submit(normalize_job(body, settings), client_of(request), label=body.label)
+    return jobs.submit(normalize_job(body, settings), client_of(request), label=body.label,
+                       owner=caller_of(request).owner)
 
 
 @router.post("/cost", response_model=CostDescription, summary="Describe a job's cost",
@@ -156,9 +158,9 @@ async def job_importance(job_id: JobId, request: Request, jobs: JobsDep) -> dict
 @router.delete("/jobs/{job_id}", response_model=JobPublic, summary="Cancel a queued or running job",
                description="A queued job is cancelled at once; a running one stops after its current iteration "
                            "(cancel_requested is true until then) and keeps its history.",
-               responses={**NOT_FOUND, **CONFLICT})
-async def cancel_job(job_id: JobId, jobs: JobsDep) -> JobPublic:
-    return jobs.cancel(job_id)
+               responses={**NOT_FOUND, **NOT_YOURS, **CONFLICT})
+async def cancel_job(job_id: JobId, request: Request, jobs: JobsDep) -> JobPublic:
+    return jobs.cancel(job_id, caller_of(request).may_change)
 
 
 @service_router.get("/health", summary="Worker processes and queue",

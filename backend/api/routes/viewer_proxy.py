@@ -2,8 +2,9 @@
 
 viser's client is one self-contained index.html whose websocket URL is the page's own URL
 (http://host/viewer/ -> ws://host/viewer), so serving that page here and relaying the websocket
-to the viser server (bound to 127.0.0.1 only) puts the 3D view behind the same token, Origin
-and Host checks as the rest; only the service's port needs to be reachable.
+to the viser server (bound to 127.0.0.1 only, answering only requests that carry the per-start
+secret this proxy adds: backend.viewer.guard) puts the 3D view behind the same token, Origin and
+Host checks as the rest; only the service's port needs to be reachable.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.typing import Subprotocol
 
 from ..fairness import socket_slot
-from ..security import admit_websocket
+from ..security import Authorized, admit_websocket
 
 log = logging.getLogger("helitune.viewer")
 router = APIRouter(include_in_schema=False)
@@ -35,7 +36,7 @@ async def viewer_redirect() -> RedirectResponse:
     return RedirectResponse("/viewer/")
 
 
-@router.get("/viewer/")
+@router.get("/viewer/", dependencies=[Authorized])
 async def viewer_page() -> FileResponse:
     return FileResponse(VISER_PAGE, media_type="text/html; charset=utf-8", headers=VIEWER_HEADERS)
 
@@ -74,6 +75,7 @@ async def _relay(websocket: WebSocket) -> None:
     offered = [Subprotocol(p) for p in websocket.scope.get("subprotocols", [])]
     try:
         upstream_cm = connect(f"ws://127.0.0.1:{viewer.port}", subprotocols=offered or None,
+                              additional_headers=viewer.upstream_headers,  # the per-start secret, no Origin
                               max_size=50 * 1024 * 1024, compression=None, open_timeout=10)
         async with upstream_cm as upstream:
             await websocket.accept(subprotocol=upstream.subprotocol)
