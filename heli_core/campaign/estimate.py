@@ -200,9 +200,11 @@ def _race_factor(problem: Any, config: CampaignConfig, probe_seconds: float, siz
     late in a run. bench/bench_race_probe.py prints it beside real runs' savings (docs/BENCHMARKS.md,
     "The estimate's racing probe")."""
     rivals = probe_candidates(config, size or config.population, seed=1, spread=RACE_PROBE_SPREAD)
-    costs = problem(rivals)
+    started = time.perf_counter()
+    costs = problem(rivals)  # the thresholds' batch is also the first timed exact one
+    first = time.perf_counter() - started
     thresholds = np.full(len(rivals), np.quantile(costs, RACE_PROBE_QUANTILE))
-    exact = _timed(lambda: problem(rivals), probe_seconds / 2)
+    exact = first if first >= probe_seconds / 2 else _timed(lambda: problem(rivals), probe_seconds / 2)
     raced = _timed(lambda: problem.race(rivals, thresholds), probe_seconds / 2)
     return raced / exact
 
