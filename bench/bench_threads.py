@@ -7,12 +7,17 @@ which goes first, and the figure is the median of the pairs' ratios (with the 10
 percentile), per profile and population size, jittered presets (some candidates diverge early,
 as in a search).
 
-    .venv/bin/python bench/bench_threads.py [--pairs 15] [--sizes 16 30 60]
+    .venv/bin/python bench/bench_threads.py [--pairs 15] [--sizes 16 30 60] [--study CAMPAIGN_JSON]
+
+With --study, also the batch a campaign's worker evaluates (its config.problem(): for the
+paper-size rig study four scenarios and the step check, so the blocks are whole scenarios),
+a population of the campaign's size.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import time
@@ -21,6 +26,8 @@ import numba
 import numpy as np
 
 from heli_core import kernel as K
+from heli_core.campaign import CampaignConfig
+from heli_core.campaign.estimate import probe_candidates
 from heli_core.decision import get_preset
 from heli_core.options import options_for_profile
 from heli_core.simulate import pack
@@ -51,6 +58,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=15)
     parser.add_argument("--sizes", type=int, nargs="+", default=[16, 30, 60])
+    parser.add_argument("--study", help="a campaign.json: also time its own cost's batch")
     args = parser.parse_args()
     if numba.config.NUMBA_NUM_THREADS < 2:
         raise SystemExit("numba sees one core: nothing to compare")
@@ -71,6 +79,15 @@ def main() -> None:
             tenth, ninetieth = ratios[len(ratios) // 10], ratios[(9 * len(ratios)) // 10]
             print(f"{profile:5s} population of {size:3d}: 2 threads vs 1, median {statistics.median(ratios):.2f}x "
                   f"(p10 {tenth:.2f}, p90 {ninetieth:.2f}, {args.pairs} pairs)", flush=True)
+    if args.study:
+        config = CampaignConfig.from_dict(json.loads(open(args.study).read()))
+        problem = config.problem()
+        X = probe_candidates(config, config.population, seed=1)
+        problem(X[:1])
+        ratios = sorted(paired_ratios(lambda threads: problem(X), args.pairs))
+        tenth, ninetieth = ratios[len(ratios) // 10], ratios[(9 * len(ratios)) // 10]
+        print(f"{args.study}'s cost, population of {config.population}: 2 threads vs 1, median "
+              f"{statistics.median(ratios):.2f}x (p10 {tenth:.2f}, p90 {ninetieth:.2f}, {args.pairs} pairs)", flush=True)
     print(f"load average {os.getloadavg()[0]:.1f}")
 
 
