@@ -77,9 +77,9 @@ class ReferenceLoop:
         r = 1.0 / (1.0 + math.exp(-rate * (t + self.options.reference_shift)))
         return r, rate * r * (1.0 - r)
 
-    def rotor_forces(self, u1: float, u2: float) -> tuple[float, float]:
-        """(F_f, F_b) [N] applied: the demanded ones; with the rotor limits, allocated (per rotor
-        or collective first), clipped, and a reversed rotor's force times reverse_thrust_factor."""
+    def commanded_forces(self, u1: float, u2: float) -> tuple[float, float]:
+        """(F_f, F_b) [N] commanded: the demanded ones; with the rotor limits, allocated (per rotor
+        or collective first) and clipped. One that differs from its demand is a saturation."""
         f_front, f_back = 0.5 * (u1 + u2), 0.5 * (u1 - u2)
         if not self.options.rotor_limits:
             return f_front, f_back
@@ -88,7 +88,14 @@ class ReferenceLoop:
             u1 = min(max(u1, 2 * low), 2 * high)
             u2 = min(max(u2, max(2 * low - u1, u1 - 2 * high)), min(2 * high - u1, u1 - 2 * low))
             f_front, f_back = 0.5 * (u1 + u2), 0.5 * (u1 - u2)
-        f_front, f_back = min(max(f_front, low), high), min(max(f_back, low), high)
+        return min(max(f_front, low), high), min(max(f_back, low), high)
+
+    def rotor_forces(self, u1: float, u2: float) -> tuple[float, float]:
+        """(F_f, F_b) [N] applied: the commanded ones as the propellers give them (with the rotor
+        limits, a reversed rotor's force times reverse_thrust_factor, then each rotor's gain)."""
+        f_front, f_back = self.commanded_forces(u1, u2)
+        if not self.options.rotor_limits:
+            return f_front, f_back
         r = self.options.reverse_thrust_factor
         f_front, f_back = (f_front if f_front >= 0 else r * f_front), (f_back if f_back >= 0 else r * f_back)
         return self.options.rotor_gain_front * f_front, self.options.rotor_gain_back * f_back
@@ -170,10 +177,11 @@ class ReferenceLoop:
                                                           else de_theta))
             dy[9] = e_theta
         u1 = sign_v1 * math.sqrt(v1**2 + v2**2 / cos_eps**2)
+        commanded = self.commanded_forces(u1, u2)
         f_front, f_back = self.rotor_forces(u1, u2)
         u1_applied, u2_applied = (f_front + f_back, f_front - f_back) if self.options.rotor_limits else (u1, u2)
         if self.controller == "pid" and self.options.pid_anti_windup == "conditional":
-            saturated = (f_front, f_back) != (0.5 * (u1 + u2), 0.5 * (u1 - u2))
+            saturated = commanded != (0.5 * (u1 + u2), 0.5 * (u1 - u2))
             low, high = (math.radians(v) for v in ROLL_LIMITS_DEG)
             roll_stop = self.options.roll_limit and (eps >= high or eps <= low)
             pitch_stop = abs(theta) >= self.pitch_limit
@@ -183,8 +191,8 @@ class ReferenceLoop:
         dy[:6] = self.plant_derivative(t, y, u1_applied, u2_applied)
         sig = {"eps": eps, "theta": theta, "psi": psi, "eps_d": amp_eps * r, "theta_d": theta_d,
                "psi_d": amp_psi * r, "e_eps": e_eps, "e_theta": e_theta, "e_psi": e_psi, "v1": v1, "v2": v2,
-               "u1": u1, "u2": u2, "F_f": f_front, "F_b": f_back, "u1_applied": u1_applied,
-               "u2_applied": u2_applied}
+               "u1": u1, "u2": u2, "F_f": commanded[0], "F_b": commanded[1], "u1_applied": u1_applied,
+               "u2_applied": u2_applied, "propellers": (f_front, f_back)}  # F_f, F_b: the commands
         return sig, dy
 
 
@@ -315,7 +323,7 @@ def reference_simulate_sampled(params, scenario: str | Scenario = "nominal", opt
             sig[f"{name}_measured"] = ym[angle]
             sig[f"e_{name}"] = sig[f"e_{name}"] - (ym[angle] - y[angle])
             sig[name] = y[angle]
-        sig["F_f_rotor"], sig["F_b_rotor"] = (forces if tau > 0.0 else (sig["F_f"], sig["F_b"]))
+        sig["F_f_rotor"], sig["F_b_rotor"] = (forces if tau > 0.0 else sig["propellers"])
         for name in series:
             series[name][k] = sig[name]
         if k == n:

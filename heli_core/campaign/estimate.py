@@ -224,6 +224,21 @@ def work_cpu_seconds(config: CampaignConfig) -> float:
     return steps * per_step
 
 
+def candidate_cpu_seconds(config: CampaignConfig) -> float:
+    """CPU seconds one candidate's simulations take if they fly their whole time (work_cpu_seconds'
+    rate): its plant steps (every scenario, the step check's halved step too) x STEP_CPU_SECONDS."""
+    spec = config.spec(config.algorithms[0])
+    per_step = STEP_CPU_SECONDS["sampled" if config.model_options.sampled else "continuous"]
+    return spec.work_steps / (spec.iterations * spec.population) * per_step
+
+
+def probe_batch_within(config: CampaignConfig, seconds: float, most: int) -> int:
+    """The largest probe batch (1 to `most` candidates) whose simulations fit `seconds` of CPU by
+    candidate_cpu_seconds: a probe is at least a few batches, so its least time is bounded by the
+    cost's own size (a 100 kHz controller over 120 s is one candidate a batch, not eight)."""
+    return max(1, min(int(most), int(seconds / max(candidate_cpu_seconds(config), 1e-12))))
+
+
 def schedule_seconds(durations: Sequence[float], workers: int) -> float:
     """Wall time of tasks given in order to the first free of `workers` (list scheduling)."""
     free = [0.0] * max(1, workers)

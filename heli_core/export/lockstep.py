@@ -25,12 +25,12 @@ from ..simulate import pack, simulate
 from .config import sampled_options
 from .controller import Outputs
 
-# controller output -> the kernel's recorded signal it must equal; rotor_front, rotor_back are the
-# propellers' forces the lockstep makes of the commanded f_front, f_back (the kernel's F_f, F_b: with
-# the profiles' rotor gains and reverse factor of 1 they are the commands themselves)
+# controller output -> the kernel's recorded signal it must equal: the commanded forces (F_f, F_b),
+# and rotor_front, rotor_back, the propellers' forces the lockstep's plant makes of them (the
+# reverse factor, the gains, then the motor lag's state: the kernel's F_f_rotor, F_b_rotor)
 COMPARED_SIGNALS = {"v1": "v1", "v2": "v2", "u1": "u1", "u2": "u2", "theta_d": "theta_d",
-                    "f_front_demand": "F_f_demand", "f_back_demand": "F_b_demand", "rotor_front": "F_f",
-                    "rotor_back": "F_b"}
+                    "f_front_demand": "F_f_demand", "f_back_demand": "F_b_demand", "f_front": "F_f",
+                    "f_back": "F_b", "rotor_front": "F_f_rotor", "rotor_back": "F_b_rotor"}
 
 
 class Controller(Protocol):
@@ -127,16 +127,15 @@ def run_lockstep(controller: Controller, options: ModelOptions, scenario: str, k
         states.append(controller.weights if kind == "fuzzy" else controller.integrals)
         o = controller.step(angles=read, rates=(y[K.Y_DEPS], y[K.Y_DTHETA], y[K.Y_DPSI]),
                             references=K.reference(t, opt), counts=counts)
-        if limits:  # the propellers: a reversed rotor's share, each rotor's gain (kernel.plant.rotor_forces)
-            front = o.f_front if o.f_front >= 0.0 else reverse * o.f_front
-            back = o.f_back if o.f_back >= 0.0 else reverse * o.f_back
-            front, back = gain_front * front, gain_back * back
+        if limits:  # the propellers: a reversed rotor's share, each rotor's gain (the kernel's own function)
+            front, back = K.propeller_forces(o.f_front, o.f_back, reverse, gain_front, gain_back)
             u1, u2 = front + back, front - back
         else:
             front, back = o.f_front, o.f_back
             u1, u2 = o.u1, o.u2
+        propellers = {"rotor_front": forces[0] if lagged else front, "rotor_back": forces[1] if lagged else back}
         for name in COMPARED_SIGNALS:
-            recorded[name].append(front if name == "rotor_front" else back if name == "rotor_back" else getattr(o, name))
+            recorded[name].append(propellers[name] if name in propellers else getattr(o, name))
         if sensing:  # kernel.loop.true_errors: each error less its measurement error
             e_eps = o.e_eps - (read[0] - truth[0])
             e_theta = o.e_theta - (read[1] - truth[1])

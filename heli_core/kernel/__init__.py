@@ -31,8 +31,8 @@ from .layouts import *  # noqa: F401,F403  (the OPT_*, C_*, Y_*, SIG_*, RES_* in
 from .decoupling import COS_FLOOR
 from .loop import DIVERGED_COST, WEIGHT_LIMIT, closed_loop_cost, closed_loop_cost_batch, closed_loop_rhs, run_closed_loop
 from .mathfn import EXP_MAX, EXP_MIN, TRIG_RANGE, atan2_right, cos_poly, exp_poly, sin_cos
-from .plant import apply_limits, plant_accelerations, rotor_forces, rotor_thrust
-from .population import (MAX_LANES, MIN_BLOCK_ROWS, RACE_EVERY, fuzzy_costs_lanes, fuzzy_costs_lanes_raced,
+from .plant import apply_limits, commanded_forces, plant_accelerations, propeller_forces, rotor_forces, rotor_thrust
+from .population import (MAX_LANES, MIN_BLOCK_ROWS, RACE_EVERY, fuzzy_costs_lanes,
                          fuzzy_costs_scenarios, lanes_apply, population_costs, population_costs_raced,
                          population_costs_scenarios)
 from .scenario import reference, step_disturbances

@@ -27,7 +27,8 @@ from .mathfn import cos_call
 from .decoupling import floored_cos, pitch_reference, thrust_sign, total_thrust
 from .pid import pid_hold_saturated, pid_output
 from .fuzzy import fuzzy_axis, pack_fuzzy_coef
-from .plant import apply_limits, plant_accelerations, plant_rk4_lagged_step, plant_rk4_step, rotor_forces
+from .plant import (apply_limits, commanded_forces, plant_accelerations, plant_rk4_lagged_step, plant_rk4_step,
+                    propeller_forces)
 from .scenario import reference, step_disturbances
 
 
@@ -102,29 +103,34 @@ def closed_loop_rhs(t: float, y: np.ndarray, coef: np.ndarray, plant: np.ndarray
     # corrected eq. 6-7: u1^2 = v1^2 + v2^2 / cos^2(eps), sign(u1) = sign(v1)
     u1 = total_thrust(v1, v2, cos_eps, sgn)
 
-    # actuators: the rotors' forces within their range (rotor_forces: per rotor or collective first,
-    # and the reverse factor), u1, u2 recomputed from the applied forces
+    # actuators: the rotors' commanded forces within their range (commanded_forces: per rotor or
+    # collective first), the propellers' forces of those (propeller_forces: the reverse factor and
+    # the gains), u1, u2 recomputed from the propellers'. A command that differs from its demand is
+    # a saturation (the PID's conditional integration, the saturated fractions), a gain is not.
     f_front = 0.5 * (u1 + u2)
     f_back = 0.5 * (u1 - u2)
     sig[SIG_FF_DEMAND] = f_front
     sig[SIG_FB_DEMAND] = f_back
     if opt[OPT_ROTOR_LIMITS_ON] > 0.5:
-        f_front, f_back = rotor_forces(u1, u2, opt[OPT_F_MIN], opt[OPT_F_MAX], opt[OPT_ALLOCATION] > 0.5,
-                                       opt[OPT_REVERSE_FACTOR], opt[OPT_GAIN_FRONT], opt[OPT_GAIN_BACK])
+        f_front, f_back = commanded_forces(u1, u2, opt[OPT_F_MIN], opt[OPT_F_MAX], opt[OPT_ALLOCATION] > 0.5)
+        sig[SIG_FF] = f_front
+        sig[SIG_FB] = f_back
+        f_front, f_back = propeller_forces(f_front, f_back, opt[OPT_REVERSE_FACTOR], opt[OPT_GAIN_FRONT],
+                                           opt[OPT_GAIN_BACK])
         u1_applied = f_front + f_back
         u2_applied = f_front - f_back
     else:
+        sig[SIG_FF] = f_front
+        sig[SIG_FB] = f_back
         u1_applied = u1
         u2_applied = u2
-    sig[SIG_FF] = f_front
-    sig[SIG_FB] = f_back
+    saturated = sig[SIG_FF] != sig[SIG_FF_DEMAND] or sig[SIG_FB] != sig[SIG_FB_DEMAND]
     sig[SIG_FF_ROTOR] = f_front  # the propellers' forces: these, unless the sampled loop lags them
     sig[SIG_FB_ROTOR] = f_back
     sig[SIG_U1_APPLIED] = u1_applied
     sig[SIG_U2_APPLIED] = u2_applied
     if not fuzzy and opt[OPT_PID_ANTI_WINDUP] > 0.5:
-        pid_hold_saturated(y, dy, opt, e_eps, e_psi, e_theta,
-                           f_front != sig[SIG_FF_DEMAND] or f_back != sig[SIG_FB_DEMAND])
+        pid_hold_saturated(y, dy, opt, e_eps, e_psi, e_theta, saturated)
 
     if opt[OPT_SAMPLED] < 0.5:  # a sampled loop integrates the plant on its own (plant_rk4_step)
         dd_eps, dd_theta, dd_psi = plant_accelerations(eps, theta, u1_applied, u2_applied, plant,

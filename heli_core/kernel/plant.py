@@ -151,25 +151,39 @@ def rotor_thrust(demand: float, f_min: float, f_max: float) -> float:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def rotor_forces(u1: float, u2: float, f_min: float, f_max: float, collective_first: bool,
-                 reverse: float, gain_front: float, gain_back: float) -> tuple[float, float]:
-    """The applied (F_f, F_b) [N] of demanded u1, u2 with rotor_limits on (eqs. 6-7 inverted:
+def commanded_forces(u1: float, u2: float, f_min: float, f_max: float,
+                     collective_first: bool) -> tuple[float, float]:
+    """The (F_f, F_b) [N] commanded of demanded u1, u2 with rotor_limits on (eqs. 6-7 inverted:
     F_f, F_b = (u1 +- u2) / 2). Per rotor: each force clipped to [f_min, f_max]. Collective first:
     u1 clamped to [2 f_min, 2 f_max], then u2 to the range that keeps both forces within their
     limits (it holds 0, so it is never empty), so F_f + F_b keeps u1's sign; the forces are then
-    clipped once more against rounding. Then a reversed rotor gives ``reverse`` times its force,
-    and each propeller its gain times it (1: the linear model; x * 1.0 is x, so per rotor with
-    reverse and gains 1 is the plain clip bit for bit)."""
+    clipped once more against rounding. A command that differs from its demand is a saturation
+    (the PID's conditional integration asks this, not what the propeller makes of it)."""
     if collective_first:
         u1c = min(max(u1, 2.0 * f_min), 2.0 * f_max)
         low = max(2.0 * f_min - u1c, u1c - 2.0 * f_max)
         high = min(2.0 * f_max - u1c, u1c - 2.0 * f_min)
         u2c = min(max(u2, low), high)
-        f_front = rotor_thrust(0.5 * (u1c + u2c), f_min, f_max)
-        f_back = rotor_thrust(0.5 * (u1c - u2c), f_min, f_max)
-    else:
-        f_front = rotor_thrust(0.5 * (u1 + u2), f_min, f_max)
-        f_back = rotor_thrust(0.5 * (u1 - u2), f_min, f_max)
+        return rotor_thrust(0.5 * (u1c + u2c), f_min, f_max), rotor_thrust(0.5 * (u1c - u2c), f_min, f_max)
+    return rotor_thrust(0.5 * (u1 + u2), f_min, f_max), rotor_thrust(0.5 * (u1 - u2), f_min, f_max)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def propeller_forces(f_front: float, f_back: float, reverse: float, gain_front: float,
+                     gain_back: float) -> tuple[float, float]:
+    """What the propellers give for commanded forces: a reversed rotor ``reverse`` times its
+    command, and each its gain times that (1: the linear model; x * 1.0 is x, so with reverse and
+    gains 1 the command itself, bit for bit). The exported controller's plant (export.lockstep)
+    calls this too."""
     f_front = f_front if f_front >= 0.0 else reverse * f_front
     f_back = f_back if f_back >= 0.0 else reverse * f_back
     return gain_front * f_front, gain_back * f_back
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rotor_forces(u1: float, u2: float, f_min: float, f_max: float, collective_first: bool,
+                 reverse: float, gain_front: float, gain_back: float) -> tuple[float, float]:
+    """The applied (F_f, F_b) [N] of demanded u1, u2 with rotor_limits on: the commanded forces
+    (commanded_forces) as the propellers give them (propeller_forces)."""
+    f_front, f_back = commanded_forces(u1, u2, f_min, f_max, collective_first)
+    return propeller_forces(f_front, f_back, reverse, gain_front, gain_back)

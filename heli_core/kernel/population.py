@@ -348,23 +348,6 @@ def fuzzy_costs_lanes(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def fuzzy_costs_lanes_raced(X: np.ndarray, plant: np.ndarray, eta: np.ndarray, opt: np.ndarray,
-                            dist_start: np.ndarray, dist_mag: np.ndarray,
-                            thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """fuzzy_costs_lanes with a threshold per row (fuzzy_costs_scenarios with one scenario):
-    (costs, raced), a raced row's cost its bound."""
-    out, raced, bounds, _ = fuzzy_costs_scenarios(X, plant.reshape(1, -1), eta, opt,
-                                                  np.concatenate((dist_start, dist_mag)).reshape(1, -1),
-                                                  thresholds, False, np.full((X.shape[0], 1), np.nan),
-                                                  _no_lift(X.shape[0]))
-    costs = out[:, 0].copy()
-    for i in range(X.shape[0]):
-        if raced[i]:
-            costs[i] = bounds[i]
-    return costs, raced
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
 def fuzzy_costs_scenarios(X: np.ndarray, plants: np.ndarray, eta: np.ndarray, opt: np.ndarray,
                           dists: np.ndarray, thresholds: np.ndarray, mean: bool, known: np.ndarray,
                           lift: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

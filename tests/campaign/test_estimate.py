@@ -203,3 +203,22 @@ def test_the_probe_runs_on_one_workers_threads_and_gives_them_back():
     shared = estimate_campaign(config, workers=max(2, cores), probe_seconds=0)
     assert shared.threads == 1 and "on 1 thread(s)" in shared.describe()
     assert numba.get_num_threads() == before
+
+
+def test_a_probe_batch_is_as_small_as_the_costs_size_asks():
+    """The service's estimate probes batches of at most 8 candidates, and fewer where one candidate's
+    simulations are long (issue 29 item 1: a few seconds of probe whatever the request): a 100 kHz
+    controller on four scenarios over 20 s is one candidate a batch, the paper's cost eight."""
+    from heli_core.campaign.estimate import candidate_cpu_seconds, probe_batch_within
+
+    assert probe_batch_within(PAPER_SIZE, 1.0, 8) == 8
+    fast_rate = CampaignConfig(runs=3, iterations=1, population=10, algorithms=("mpso", "de"),
+                               cost=CostSpec(robust=True, robust_aggregate="worst", effort_weight=0.01),
+                               options={"controller_rate_hz": 99999.0, "t_final": 20.0})
+    assert candidate_cpu_seconds(fast_rate) > 1.0 > 8 * candidate_cpu_seconds(PAPER_SIZE)
+    assert probe_batch_within(fast_rate, 1.0, 8) == 1
+    step_checked = CampaignConfig(runs=1, iterations=1, population=10, algorithms=("pso",), profile="rig",
+                                  cost=CostSpec(robust=True, step_check=True))
+    assert candidate_cpu_seconds(step_checked) == pytest.approx(
+        candidate_cpu_seconds(CampaignConfig(runs=1, iterations=1, population=10, algorithms=("pso",), profile="rig",
+                                             cost=CostSpec(robust=True))) * 3)

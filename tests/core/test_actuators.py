@@ -82,7 +82,10 @@ def test_the_sampled_kernel_agrees_with_the_reference_with_the_new_actuators(con
     fast = simulate(params, "nominal", options, controller=controller)
     slow = reference_simulate_sampled(params, "nominal", options, controller=controller)
     assert np.nanmax(np.abs(fast.series["theta"])) < math.radians(89.0)
-    for name in ("eps", "theta", "psi", "F_f", "F_b", "u1", "u2"):
+    for name in ("eps", "theta", "psi", "F_f", "F_b", "F_f_rotor", "F_b_rotor", "u1", "u2"):
         assert np.max(np.abs(fast.series[name] - slow["series"][name])) < 1e-8, name
     assert fast.rmse == pytest.approx(slow["rmse"], abs=1e-10)
-    assert np.min(fast.series["F_f"]) >= -0.5 - 1e-12 and np.min(fast.series["F_b"]) >= -0.5 - 1e-12  # r x F_min
+    # the commands within F_min, the propellers' forces within r x F_min (a reversed rotor's share)
+    assert np.min(fast.series["F_f"]) >= -1.0 - 1e-12 and np.min(fast.series["F_b"]) >= -1.0 - 1e-12
+    assert min(np.min(fast.series["F_f"]), np.min(fast.series["F_b"])) < -0.5  # a command does reverse
+    assert np.min(fast.series["F_f_rotor"]) >= -0.5 - 1e-12 and np.min(fast.series["F_b_rotor"]) >= -0.5 - 1e-12

@@ -28,6 +28,9 @@ VARIANTS = [
     ("rig", "pid_rig", "pid", {"pid_derivative": "error"}),
     ("rig", "pid_rig", "pid", {"pid_anti_windup": "none", "rotor_thrust_max": 1.0}),
     ("rig", "pid_rig", "pid", {"rotor_thrust_max": 0.8, "roll_limit": True}),
+    # conditional integration asks whether a commanded force was clipped, not whether the propeller
+    # gives its command: a gain or a reversed rotor is not a saturation (kernel.loop, the export)
+    ("rig", "pid_rig", "pid", {"rotor_gain_front": 0.9, "reverse_thrust_factor": 0.6}),
     ("paper", "helitune_de", "fuzzy", {"controller_rate_hz": 1000.0}),
     ("paper", "helitune_de", "fuzzy", {"lyapunov_q": 3.0, "pitch_limit_deg": 20.0}),
 ]

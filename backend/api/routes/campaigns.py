@@ -12,7 +12,7 @@ from fastapi import APIRouter, Depends, Path, Query, Request, WebSocket, WebSock
 from fastapi.responses import HTMLResponse, PlainTextResponse, Response
 from starlette.requests import HTTPConnection
 
-from heli_core.campaign.estimate import estimate_campaign
+from heli_core.campaign.estimate import estimate_campaign, probe_batch_within
 from heli_core.campaign.report import published_bests
 from heli_core.decision import PARAM_NAMES
 
@@ -29,7 +29,8 @@ from .streams import _client_gone, not_found, relay_until_final
 router = APIRouter(prefix="/api", tags=["campaigns"])
 ws_router = APIRouter(tags=["streams"])
 ESTIMATE_PROBE_SECONDS = 0.5  # the CLI probes 2 s; a request answers sooner
-ESTIMATE_PROBE_BATCH = 8  # candidates a probe batch: its one batch stays short whatever the population
+ESTIMATE_PROBE_BATCH = 8  # candidates a probe batch at most: its one batch stays short whatever the population
+ESTIMATE_BATCH_SECONDS = 1.0  # and at most what fits this much CPU by the cost's size (probe_batch_within)
 ESTIMATE_WAIT_SECONDS = 15.0  # an estimate asked while another runs waits this long for its turn, then 429
 ESTIMATE_RETRY_SECONDS = 3  # an estimate takes a second or a few
 CampaignId = Annotated[int, Path(ge=1, le=MAX_SQLITE_INT, description="campaign id")]
@@ -69,7 +70,8 @@ async def create_campaign(body: CampaignCreate, request: Request, campaigns: Cam
 @router.post("/campaign-estimate", response_model=CampaignEstimate, summary="How long a campaign would take",
              description="Checks the body as POST /api/campaigns does, then heli_core.campaign.estimate (the CLI's "
                          "estimate): a short timed probe of the campaign's cost on this machine (batches of at most "
-                         f"{ESTIMATE_PROBE_BATCH} candidates), scaled to every run on the service's workers; nothing "
+                         f"{ESTIMATE_PROBE_BATCH} candidates, fewer where a candidate's simulations take more than "
+                         f"{ESTIMATE_BATCH_SECONDS:g} s / {ESTIMATE_PROBE_BATCH} of CPU, at least one), scaled to every run on the service's workers; nothing "
                          "is stored. One estimate runs at a time, in a slot of its own (never one of POST "
                          "/api/simulate's): another asked meanwhile waits for its turn, at most "
                          f"{ESTIMATE_WAIT_SECONDS:g} s, then gets 429 with Retry-After.",
@@ -86,7 +88,8 @@ async def estimate(body: CampaignCreate, request: Request, settings: SettingsDep
                        f"{ESTIMATE_WAIT_SECONDS:g} s; retry", ESTIMATE_RETRY_SECONDS) from None
     try:
         estimate = await asyncio.to_thread(estimate_campaign, config, parallel, probe_seconds=ESTIMATE_PROBE_SECONDS,
-                                           probe_batch=ESTIMATE_PROBE_BATCH)
+                                           probe_batch=probe_batch_within(config, ESTIMATE_BATCH_SECONDS,
+                                                                          ESTIMATE_PROBE_BATCH))
     finally:
         slot.release()
     return estimate.to_dict()
