@@ -105,21 +105,27 @@ RACING_COLUMNS = {  # schema 5; a table an older file lacks is created whole aft
 }
 
 
+def _add_columns(conn: sqlite3.Connection, columns: dict[str, list[str]]) -> None:
+    """Each table's new columns, on the tables the file has (a missing one is created whole later)."""
+    for table, definitions in columns.items():
+        if conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (table,)).fetchone():
+            for column in definitions:
+                conn.execute(f"ALTER TABLE {table} ADD COLUMN {column}")
+
+
 def _racing_columns(conn: sqlite3.Connection) -> None:
     """The racing columns on the tables the file has: a row stored before racing was not raced
     (no optimizer raced then), so every one reads 0."""
-    for table, columns in RACING_COLUMNS.items():
-        if conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (table,)).fetchone():
-            for column in columns:
-                conn.execute(f"ALTER TABLE {table} ADD COLUMN {column}")
+    _add_columns(conn, RACING_COLUMNS)
+
+
+OWNER_COLUMN = "owner TEXT CHECK (owner IS NULL OR length(owner) <= 100)"
 
 
 def _owner_columns(conn: sqlite3.Connection) -> None:
     """Who submitted a job or campaign; a row stored before ownership has none (NULL: anyone may
     cancel it, as anyone could when it was submitted)."""
-    for table in ("jobs", "campaigns"):
-        if conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (table,)).fetchone():
-            conn.execute(f"ALTER TABLE {table} ADD COLUMN owner TEXT CHECK (owner IS NULL OR length(owner) <= 100)")
+    _add_columns(conn, {"jobs": [OWNER_COLUMN], "campaigns": [OWNER_COLUMN]})
 
 
 # from version n to n + 1: SQL statements, or a function of the connection (inside the transaction)

@@ -91,9 +91,12 @@ class ReferenceLoop:
         return min(max(f_front, low), high), min(max(f_back, low), high)
 
     def rotor_forces(self, u1: float, u2: float) -> tuple[float, float]:
-        """(F_f, F_b) [N] applied: the commanded ones as the propellers give them (with the rotor
-        limits, a reversed rotor's force times reverse_thrust_factor, then each rotor's gain)."""
-        f_front, f_back = self.commanded_forces(u1, u2)
+        """(F_f, F_b) [N] applied: the commanded ones as the propellers give them."""
+        return self.propeller_forces(*self.commanded_forces(u1, u2))
+
+    def propeller_forces(self, f_front: float, f_back: float) -> tuple[float, float]:
+        """What the propellers give for commanded forces: with the rotor limits, a reversed rotor's
+        force times reverse_thrust_factor, then each rotor's gain."""
         if not self.options.rotor_limits:
             return f_front, f_back
         r = self.options.reverse_thrust_factor
@@ -178,7 +181,7 @@ class ReferenceLoop:
             dy[9] = e_theta
         u1 = sign_v1 * math.sqrt(v1**2 + v2**2 / cos_eps**2)
         commanded = self.commanded_forces(u1, u2)
-        f_front, f_back = self.rotor_forces(u1, u2)
+        f_front, f_back = self.propeller_forces(*commanded)
         u1_applied, u2_applied = (f_front + f_back, f_front - f_back) if self.options.rotor_limits else (u1, u2)
         if self.controller == "pid" and self.options.pid_anti_windup == "conditional":
             saturated = commanded != (0.5 * (u1 + u2), 0.5 * (u1 - u2))

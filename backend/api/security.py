@@ -130,9 +130,9 @@ def caller_of(connection: HTTPConnection) -> Caller:
 
 def presented_token(connection: HTTPConnection) -> tuple[str | None, bool]:
     """The bearer token a request carries, or (with from_cookie True) its session cookie."""
-    scheme, _, value = connection.headers.get("authorization", "").partition(" ")
-    if scheme.lower() == "bearer" and value.strip():
-        return value.strip(), False
+    bearer = _bearer_value(connection)
+    if bearer is not None:
+        return bearer, False
     cookie = connection.cookies.get(TOKEN_COOKIE)
     return (cookie, True) if cookie else (None, False)
 

@@ -216,20 +216,22 @@ def _race_factor(problem: Any, config: CampaignConfig, probe_seconds: float, siz
 STEP_CPU_SECONDS = {"continuous": 5e-7, "sampled": 1.5e-7}
 
 
+def _step_cpu_seconds(config: CampaignConfig) -> float:
+    return STEP_CPU_SECONDS["sampled" if config.model_options.sampled else "continuous"]
+
+
 def work_cpu_seconds(config: CampaignConfig) -> float:
     """CPU seconds the campaign's simulations take if every candidate flies its whole time (an upper
     bound: raced and diverging candidates stop early), from the plant steps its runs integrate."""
-    per_step = STEP_CPU_SECONDS["sampled" if config.model_options.sampled else "continuous"]
     steps = sum(config.spec(algorithm).work_steps for algorithm in config.algorithms) * config.runs
-    return steps * per_step
+    return steps * _step_cpu_seconds(config)
 
 
 def candidate_cpu_seconds(config: CampaignConfig) -> float:
     """CPU seconds one candidate's simulations take if they fly their whole time (work_cpu_seconds'
     rate): its plant steps (every scenario, the step check's halved step too) x STEP_CPU_SECONDS."""
     spec = config.spec(config.algorithms[0])
-    per_step = STEP_CPU_SECONDS["sampled" if config.model_options.sampled else "continuous"]
-    return spec.work_steps / (spec.iterations * spec.population) * per_step
+    return spec.work_steps / (spec.iterations * spec.population) * _step_cpu_seconds(config)
 
 
 def probe_batch_within(config: CampaignConfig, seconds: float, most: int) -> int:
