@@ -41,6 +41,8 @@ import plotly.graph_objects as go
 from ..decision import PARAM_NAMES, PRESETS
 from ..optimize import REGISTRY
 from ..plots import response_figure
+from ..problem import HelicopterProblem
+from ..robustness import force_variation
 from ..options import PROFILES
 from ..scenarios import get_scenario
 from ..pid import PID_PARAM_NAMES, PID_PRESETS, pid_preset_for
@@ -53,6 +55,9 @@ REPORT_TRACE_POINTS = 400  # per trace of the robustness figures: four of them s
 REPORT_DIGITS = 4  # significant digits of every number a report figure plots (its hover shows them)
 REPORT_MAX_BYTES = 2_000_000  # report.html, every figure and plotly.js included (tests/campaign/test_report_size.py)
 STEP_TOLERANCE = 1e-3  # docs/PAPER.md: a best whose cost moves more than this at dt/2 is a bad one
+CONVERGENCE_FRACTION = 0.01  # docs/MODEL.md, "Report": converged = within 1 % of the final value from then on
+PAPER_CONVERGENCE_ITERATIONS = 50  # the paper's "MPSO converges in under 50 iterations" (section 5), judged here
+FIG8_MARKS = (1, 10, 25, 50, 100, 200, 300, 400, 500, 750, 1000)  # Fig. 8's table: the iterations shown
 
 # The paper's values, shown only as the report's "paper" columns (section 5, 5.1).
 PAPER_TABLE5 = {  # best, mean, elapsed [min]
@@ -103,6 +108,34 @@ def _complete_blocks(config: CampaignConfig, runs: dict, algorithms: list[str]) 
 def _mean_curve(records: list[dict], n: int, agg: Callable = np.median) -> list[float]:
     curves = np.array([rec["history"]["best_cost"][:n] for rec in records if len(rec["history"]["best_cost"]) >= n])
     return agg(curves, axis=0).tolist() if curves.size else []
+
+
+def converged_at(curve: Any, fraction: float = CONVERGENCE_FRACTION) -> int | None:
+    """The first iteration (1-based) from which a best-so-far curve stays within `fraction` of its
+    final value, or None for an empty curve. Best-so-far curves only fall, so this is the first
+    iteration within the band; the check runs over the whole tail anyway."""
+    values = np.asarray(curve, dtype=float)
+    if values.size == 0:
+        return None
+    outside = np.flatnonzero(np.abs(values - values[-1]) > fraction * abs(values[-1]))
+    return int(outside[-1] + 2) if outside.size else 1
+
+
+def convergence(config: CampaignConfig, by_alg: dict[str, list[dict]], medians: dict[str, list[float]]) -> dict:
+    """Per algorithm: where its median best-so-far curve (Fig. 8) comes within CONVERGENCE_FRACTION
+    of its final value, and the same iteration for each of its runs (its own curve against its
+    own final cost), with how many runs got there by PAPER_CONVERGENCE_ITERATIONS."""
+    out = {}
+    for alg, median in medians.items():
+        per_run = {str(rec["run"]): converged_at(rec["history"]["best_cost"][:config.iterations])
+                   for rec in by_alg[alg] if len(rec["history"]["best_cost"]) >= config.iterations}
+        values = [v for v in per_run.values() if v is not None]
+        out[alg] = {"median_curve": converged_at(median), "runs": per_run,
+                    "median_of_runs": float(np.median(values)) if values else math.nan,
+                    "runs_by_paper_iteration": sum(v <= PAPER_CONVERGENCE_ITERATIONS for v in values),
+                    "final_median": median[-1] if median else math.nan}
+    return {"fraction": CONVERGENCE_FRACTION, "paper_iterations": PAPER_CONVERGENCE_ITERATIONS,
+            "iterations": config.iterations, "algorithms": out}
 
 
 def _table5_row(alg: str, records: list[dict], floor: float, best_run: int) -> dict[str, Any]:
@@ -163,6 +196,7 @@ def compute_tables(config: CampaignConfig, runs: dict) -> dict[str, Any]:
                             "p_value": math.nan, "note": "no run finished for every algorithm"}
     tables["fig8"] = {a: {"median": _mean_curve(by_alg[a], config.iterations),
                           "mean": _mean_curve(by_alg[a], config.iterations, np.mean)} for a in algs}
+    tables["convergence"] = convergence(config, by_alg, {a: tables["fig8"][a]["median"] for a in algs})
     return tables
 
 
@@ -188,6 +222,7 @@ def simulation_tables(config: CampaignConfig, tables: dict[str, Any]) -> dict[st
                 "diverged": res.diverged, "t_end": res.t_end, "rmse_refined": finer.rmse,
                 "peak_demand": res.actuators.peak_demand,
                 "saturated": max(res.actuators.saturated_front, res.actuators.saturated_back),
+                "force_variation": force_variation(res),
                 "max_abs_eps": float(np.nanmax(np.abs(res.series["eps"]))),
                 "max_abs_psi": float(np.nanmax(np.abs(res.series["psi"]))),
                 "max_abs_theta": float(np.nanmax(np.abs(res.series["theta"]))),
@@ -209,6 +244,9 @@ def simulation_tables(config: CampaignConfig, tables: dict[str, Any]) -> dict[st
                          "recorded": recorded, "difference": float(c2 - c1),
                          "step_dependent": bool(abs(c2 - c1) > STEP_TOLERANCE)})
     tables["step_check"] = step
+    pid_problem = HelicopterProblem(config.cost, options=options, bound_policy=config.bound_policy, controller="pid",
+                                    robust_scenarios=config.scenarios)
+    tables["pid_cost"] = float(pid_problem(np.asarray(PID_PRESETS[pid_name]["vector"], dtype=float))[0])
     return results
 
 
@@ -224,6 +262,11 @@ def fig8(config: CampaignConfig, tables: dict[str, Any]) -> go.Figure:
                                  line={"color": _color(k)}))
         fig.add_trace(go.Scatter(x=it, y=curves["mean"], name=f"{label(alg)} mean", legendgroup=alg,
                                  line={"color": _color(k), "dash": "dot"}, visible="legendonly"))
+        at = tables.get("convergence", {}).get("algorithms", {}).get(alg, {}).get("median_curve")
+        if at:
+            fig.add_trace(go.Scatter(x=[at], y=[curves["median"][at - 1]], mode="markers", legendgroup=alg,
+                                     name=f"{label(alg)}: within {CONVERGENCE_FRACTION:.0%} of its final median",
+                                     marker={"color": _color(k), "symbol": "diamond", "size": 10}))
     fig.update_layout(title=f"RMSE evolution (best so far), {config.population} x {config.iterations}, "
                             f"{config.runs} runs", xaxis_title="iteration", yaxis_title=cost_axis_title(config),
                       yaxis_type="log", height=600)
@@ -363,12 +406,7 @@ def _claims(config: CampaignConfig, tables: dict[str, Any], options: ReportOptio
                    f"({fmt(min(t7['mean_ranks']), 3)}).")
     pid = rob.get(("pid", "nominal"))
     if pid:
-        algs = list(tables["table2"]["bests"])
-        better = [a for a in algs if not rob[(a, "nominal")]["diverged"] and rob[(a, "nominal")]["rmse"] < pid["rmse"]]
-        out.append(f"**Optimized fuzzy vs PID baseline (nominal RMSE {fmt_simulated(pid)}):** the best run beats "
-                   f"it for {count_phrase(len(better), len(algs), 'algorithm')}"
-                   + (f" ({', '.join(label(a) for a in better)})" if better and len(better) < len(algs) else "")
-                   + ". One best run against one baseline: a measurement, not a test.")
+        out.append(_pid_claim(config, tables, rob))
     for alg in ("mpso", "pso"):
         if (alg, "nominal") not in rob:
             continue
@@ -381,12 +419,64 @@ def _claims(config: CampaignConfig, tables: dict[str, Any], options: ReportOptio
                        f"{get_scenario(c['scenario']).label} {fmt_simulated(c)}" for c in cases)
                    + f" (nominal {fmt_simulated(rob[(alg, 'nominal')])})"
                    + (f"; largest |angle| of the bounded cases {fmt(max(angles), 3)} rad." if angles else "."))
+    conv = tables.get("convergence", {}).get("algorithms", {})
+    if reference in conv and conv[reference]["median_curve"]:
+        out.append(_convergence_claim(reference, tables["convergence"], tables["runs_found"]))
     flagged = [r["algorithm"] for r in tables["step_check"] if r["step_dependent"]]
     out.append("**Step size:** " + (
         f"the best of {', '.join(label(a) for a in flagged)} changes by more than {STEP_TOLERANCE:g} at dt/2: "
         "treat it as exploiting integration error." if flagged else
         f"every algorithm's best keeps its cost within {STEP_TOLERANCE:g} at dt/2."))
     return out
+
+
+def _pid_claim(config: CampaignConfig, tables: dict[str, Any], rob: dict[tuple[str, str], dict]) -> str:
+    """The fuzzy bests against the profile's PID baseline: on the campaign's own cost J, per
+    scenario on RMSE, and on effort and chattering (nominal). Measurements, not tests."""
+    algs = list(tables["table2"]["bests"])
+    pid, floor = rob[("pid", "nominal")], tables["diverged_cost"]
+    pid_name = pid_preset_for(config.profile)
+    below = [a for a in algs if tables["table2"]["bests"][a]["rmse"] < tables.get("pid_cost", math.inf)]
+    text = (f"**Optimized fuzzy vs the PID baseline (`{pid_name}`, pole placement):** on the campaign's cost J "
+            f"(PID {fmt_cost(tables.get('pid_cost'), floor)}) the best run is below the PID's for "
+            f"{count_phrase(len(below), len(algs), 'algorithm')}"
+            + (f" ({', '.join(label(a) for a in below)})" if below and len(below) < len(algs) else "") + ". ")
+    wins = []
+    for scenario in config.scenarios:
+        fuzzy = [rob[(a, scenario)] for a in algs if not rob[(a, scenario)]["diverged"]]
+        theirs = rob[("pid", scenario)]
+        if fuzzy and (theirs["diverged"] or min(r["rmse"] for r in fuzzy) < theirs["rmse"]):
+            wins.append(get_scenario(scenario).label)
+    text += (f"The lowest fuzzy RMSE is below the PID's in {count_phrase(len(wins), len(config.scenarios), 'scenario')}"
+             + (f" ({', '.join(wins)})" if wins and len(wins) < len(config.scenarios) else "") + ". ")
+    nominal = [rob[(a, "nominal")] for a in algs if not rob[(a, "nominal")]["diverged"]]
+    if nominal and not pid["diverged"]:
+        def span(key: str, digits: int) -> str:
+            values = [r[key] for r in nominal]
+            return f"{fmt(min(values), digits)} to {fmt(max(values), digits)}"
+        text += (f"Nominal effort and chattering: the PID's IACS {fmt(pid['iacs'], 1)}, propellers' total variation "
+                 f"{fmt(pid['force_variation'], 1)} N/s, rotor saturated {pid['saturated']:.1%} of the samples; the "
+                 f"bounded fuzzy bests' {span('iacs', 1)}, {span('force_variation', 1)} N/s, "
+                 f"{min(r['saturated'] for r in nominal):.1%} to {max(r['saturated'] for r in nominal):.1%}. ")
+    return text + "One best run against one baseline: a measurement, not a test."
+
+
+def _convergence_claim(reference: str, conv: dict[str, Any], runs_found: dict[str, int]) -> str:
+    """Where the reference's median curve settles, against the paper's "under 50 iterations"; a
+    measurement on the median curve (and the share of runs), not a test."""
+    algs, fraction, paper, last = conv["algorithms"], conv["fraction"], conv["paper_iterations"], conv["iterations"]
+    mine = algs[reference]
+    at = mine["median_curve"]
+    verdict = (f"under the paper's {paper}" if at < paper else f"not under the paper's {paper}")
+    moving = " (the median still improves at the last iteration)" if at == last else ""
+    others = ", ".join(f"{label(a)} {v['median_curve']}" for a, v in algs.items() if a != reference and v["median_curve"])
+    n = len(mine["runs"])
+    return (f"**Convergence (Fig. 8): {label(reference)}'s median best-so-far cost comes within {fraction:.0%} of its "
+            f"final value ({fmt(mine['final_median'])}) at iteration {at} of {last}: {verdict}{moving}.** "
+            f"{count_phrase(mine['runs_by_paper_iteration'], n, 'run').capitalize()} of {label(reference)} come "
+            f"within {fraction:.0%} of their own final cost by iteration {paper} (median over runs: iteration "
+            f"{fmt(mine['median_of_runs'], 0)}). The other medians settle at iteration: {others or 'none'}. "
+            f"Measured on the curves of {plural(runs_found.get(reference, n), 'run')}, not a test.")
 
 
 def changed_options(config: CampaignConfig) -> str:
@@ -497,16 +587,20 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str, o
     B.append(("h", 2, "Table 3: IACS (eq. 21) of the bests, nominal scenario"))
     B.append(("table", ["controller", "RMSE", "IACS", "peak demanded rotor thrust [N]", "saturated",
                         "paper IACS"],
-              [[r["label"], fmt_simulated(r), fmt(r["iacs"], 3), fmt(r["peak_demand"], 2), fmt(r["saturated"], 4),
+              [[r["label"], fmt_simulated(r), fmt(r["iacs"], 3), fmt(r["peak_demand"], 2), f"{r['saturated']:.1%}",
                 fmt(PAPER_TABLE3.get(r["controller"]), 3)] for r in tables["table3"]]))
 
     B.append(("h", 2, "Robustness (Figs. 5-7): every best on the four scenarios"))
     B.append(("p", "Bounded = the run did not diverge (roll/yaw within the divergence angle, finite states); "
+                   "*saturated*: the share of samples at which a rotor's command was clipped; *total variation*: "
+                   "both propellers' |dF| summed over the run, per second of it (how much the control chatters); "
                    "the last column is the largest tracking error over the final 2 s."))
     B.append(("table", ["controller", "scenario", "RMSE", "RMSE, plant step halved", "IACS", "peak demand [N]",
+                        "saturated", "total variation [N/s]",
                         "bounded", "max abs eps", "max abs psi", "max abs theta", "final abs error"],
               [[r["label"], r["scenario"], fmt_simulated(r), fmt(r["rmse_refined"], 9) if not r["diverged"] else "",
-                fmt(r["iacs"], 2), fmt(r["peak_demand"], 2), fmt(not r["diverged"]),
+                fmt(r["iacs"], 2), fmt(r["peak_demand"], 2), f"{r['saturated']:.1%}", fmt(r["force_variation"], 1),
+                fmt(not r["diverged"]),
                 fmt(r["max_abs_eps"], 3), fmt(r["max_abs_psi"], 3), fmt(r["max_abs_theta"], 3),
                 fmt(r["final_abs_error"], 4)] for r in tables["robustness"]]))
     for scenario in config.scenarios:
@@ -521,6 +615,21 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str, o
                 fmt(r["difference"], 6), fmt(r["step_dependent"])] for r in tables["step_check"]]))
     B.append(("h", 2, "Fig. 8"))
     B.append(("p", "Median over runs of the best-so-far cost per iteration (means: click the legend), log scale."))
+    conv = tables.get("convergence", {"algorithms": {}})
+    marks = [m for m in FIG8_MARKS if m < config.iterations] + [config.iterations]
+    B.append(("p", f"The median at chosen iterations; *within {CONVERGENCE_FRACTION:.0%}*: the first iteration "
+                   f"from which the median stays within {CONVERGENCE_FRACTION:.0%} of its final value (the "
+                   f"diamond on the figure); *runs by {PAPER_CONVERGENCE_ITERATIONS}*: the runs whose own "
+                   f"best-so-far cost is within {CONVERGENCE_FRACTION:.0%} of their final cost by iteration "
+                   f"{PAPER_CONVERGENCE_ITERATIONS}."))
+    rows = []
+    for alg, curves in tables["fig8"].items():
+        c = conv["algorithms"].get(alg, {})
+        median = curves["median"]
+        rows.append([label(alg), *[fmt_cost(median[m - 1], floor) if len(median) >= m else "" for m in marks],
+                     fmt(c.get("median_curve")), f"{c.get('runs_by_paper_iteration', 0)} of {len(c.get('runs', {}))}"])
+    B.append(("table", ["algorithm", *[str(m) for m in marks], f"within {CONVERGENCE_FRACTION:.0%}",
+                        f"runs by {PAPER_CONVERGENCE_ITERATIONS}"], rows))
     B.append(("figure", "fig8_rmse_evolution", figures["fig8"], "Fig. 8: RMSE evolution"))
     return B
 
@@ -875,4 +984,4 @@ jsonable = _jsonable
 
 
 __all__ = ["build_report", "render_report", "ReportOptions", "count_phrase", "jsonable", "robustness_figures",
-           "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE"]
+           "compute_tables", "simulation_tables", "fig8", "STEP_TOLERANCE", "converged_at", "CONVERGENCE_FRACTION"]

@@ -140,7 +140,8 @@ def test_counts_read_as_sentences():
         runs[key] = record(config, key[0], key[1], 150.0, dict_from_vector(DIVERGING))
     markdown = render_report(config, runs)["markdown"]
     pid = next(c for c in claims(markdown) if "PID baseline" in c)
-    assert "beats it for none of the 2 algorithms" in pid
+    assert "the best run is below the PID's for none of the 2 algorithms" in pid
+    assert "The lowest fuzzy RMSE is below the PID's in none of the 4 scenarios" in pid
     assert not re.search(r"\b(of 0 of|over 1 runs|1 runs)\b", markdown)
     assert "MPSO 150" not in markdown and "over its 0 bounded runs (1 of 1 diverged)" in markdown
     assert markdown.startswith("# Campaign report: 1 run x 2 algorithms")
@@ -169,3 +170,54 @@ def test_a_campaign_with_no_finished_run_renders_and_claims_nothing():
     rendered = render_report(config, {})
     assert claims(rendered["markdown"]) == ["No run has finished yet: there is nothing to test."]
     assert rendered["tables"]["table5"] == [] and "<figure id='fig8_rmse_evolution'>" in rendered["html"]
+
+
+def test_converged_at_is_the_first_iteration_within_the_band_for_good():
+    from heli_core.campaign.report import converged_at
+
+    assert converged_at([2.0, 1.5, 1.009, 1.0]) == 3  # 1.009 is within 1 % of 1.0
+    assert converged_at([2.0, 1.5, 1.02, 1.0]) == 4  # only the last iteration is
+    assert converged_at([1.0, 1.0]) == 1
+    assert converged_at([1.0, 1.5, 1.0]) == 3  # a curve that leaves the band again counts from its return
+    assert converged_at([]) is None
+
+
+def _shaped_runs(config, alg, settle_at):
+    """Runs whose best-so-far falls from 2 to 1 linearly and then stays: converged at `settle_at`."""
+    out = {}
+    for r in range(config.runs):
+        curve = [2.0 - (i / (settle_at - 1)) if i < settle_at else 1.0 for i in range(config.iterations)]
+        rec = record(config, alg, r, 1.0)
+        rec["history"]["best_cost"] = curve
+        out[(alg, r)] = rec
+    return out
+
+
+@pytest.mark.parametrize("settle_at, verdict", [(30, "under the paper's 50"), (80, "not under the paper's 50")])
+def test_the_convergence_claim_reads_the_median_curve(settle_at, verdict):
+    config, _ = constructed({"mpso": [0.2, 0.3, 0.4], "pso": [0.4, 0.5, 0.6]})
+    config = CampaignConfig(**{**config.__dict__, "iterations": 100})
+    runs = {**_shaped_runs(config, "mpso", settle_at), **_shaped_runs(config, "pso", 90)}
+    rendered = render_report(config, runs)
+    conv = rendered["tables"]["convergence"]["algorithms"]
+    # the band is 1 % of the final 1.0; the iteration before the fall lands is at 1 + 1/(settle_at - 1), outside it
+    assert conv["mpso"]["median_curve"] == settle_at and conv["pso"]["median_curve"] == 90
+    assert conv["mpso"]["runs_by_paper_iteration"] == (3 if settle_at <= 50 else 0)
+    claim = next(c for c in claims(rendered["markdown"]) if c.startswith("**Convergence"))
+    assert f"at iteration {settle_at} of 100: {verdict}" in claim and "PSO 90" in claim
+    fig = rendered["figures"]["fig8"]
+    marks = [t for t in fig.data if t.mode == "markers"]
+    assert [list(t.x) for t in marks] == [[settle_at], [90]]
+
+
+def test_the_robustness_table_shows_effort_saturation_and_chattering():
+    config, runs = constructed({"mpso": [0.2], "pso": [0.4]})
+    rendered = render_report(config, runs)
+    rows = rendered["tables"]["robustness"]
+    assert all(r["force_variation"] > 0 and 0 <= r["saturated"] <= 1 for r in rows if not r["diverged"])
+    assert "| saturated | total variation [N/s] |" in rendered["markdown"]
+    # the PID's cost is the campaign's own cost of its gains, and the claim compares the bests' with it
+    assert math.isfinite(rendered["tables"]["pid_cost"])
+    pid = next(c for c in claims(rendered["markdown"]) if "PID baseline" in c)
+    below = [a for a, b in rendered["tables"]["table2"]["bests"].items() if b["rmse"] < rendered["tables"]["pid_cost"]]
+    assert ("for none of" in pid) == (not below)
