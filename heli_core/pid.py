@@ -58,6 +58,19 @@ def pid_gains_by_pole_placement(omega_roll: float = DEFAULT_POLES["roll"],
 
 PID_PRESET = pid_gains_by_pole_placement()
 
+# A PID search (a campaign with controller "pid": the optimizers on the 9 gains, on the fuzzy
+# campaign's cost) draws every gain from 0 up to the gain of the grids' fastest poles, so that every
+# PID the pole-placement grids can give (POLE_GRID, RIG_POLE_GRID) is inside the box, and its
+# optimizers may leave the pole placement's structure (one triple pole per axis) behind.
+PID_SEARCH_POLES = {axis: max(max(POLE_GRID[axis]), max(RIG_POLE_GRID[axis])) for axis in ("roll", "yaw", "pitch")}
+
+
+def pid_search_bounds() -> np.ndarray:
+    """(9, 2) the box of a PID search: [0, the gain at PID_SEARCH_POLES] for every gain (each
+    gain of eq. pole placement grows with its pole frequency)."""
+    upper = pid_gains_by_pole_placement(PID_SEARCH_POLES["roll"], PID_SEARCH_POLES["yaw"], PID_SEARCH_POLES["pitch"])
+    return np.column_stack([np.zeros(N_PID_PARAMS), upper])
+
 
 def _pid_presets() -> dict[str, dict]:
     """The PID presets of heli_core/data/presets: pid_baseline (paper), pid_rig (rig), pid_rig_v1."""

@@ -24,7 +24,7 @@ from .cost import (COST_FIELD_NAMES, MAX_EFFORT_WEIGHT, ROBUST_AGGREGATES, ROBUS
                    CostOptionError, CostSpec)
 from .decision import N_PARAMS, TABLE4_BOUNDS, VALUE_LIMITS, WIDE_BOUNDS
 from .options import PAPER_SCENARIOS, RIG_SCENARIOS, ModelOptions, profile_scenarios
-from .pid import N_PID_PARAMS
+from .pid import N_PID_PARAMS, pid_search_bounds
 from .scenarios import SCENARIOS
 from .simulate import PID_GAIN_LIMIT, PackedProblem, batch_cost_scenarios, pack
 
@@ -125,6 +125,10 @@ class HelicopterProblem:
         return N_PARAMS if self.controller == "fuzzy" else N_PID_PARAMS
 
     def bounds_for(self, algorithm: str) -> np.ndarray:
+        """The algorithm's search box: the bound policy's for the fuzzy controller's 25 parameters;
+        the PID search box (pid.pid_search_bounds, every algorithm alike) for the PID's 9 gains."""
+        if self.controller == "pid":
+            return pid_search_bounds()
         return bounds_for(algorithm, self.bound_policy)
 
     def _aggregate(self, X: np.ndarray, packs: list[PackedProblem], thresholds: np.ndarray | None,
@@ -245,7 +249,8 @@ class HelicopterProblem:
     def to_dict(self) -> dict[str, Any]:
         """The run files' "problem": the cost's fields flat beside options and bound_policy."""
         return {**self.cost.to_dict(), "options": self.options.to_dict(), "bound_policy": self.bound_policy,
-                "robust_scenarios": list(self.robust_scenarios)}
+                "robust_scenarios": list(self.robust_scenarios),
+                **({"controller": self.controller} if self.controller != "fuzzy" else {})}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "HelicopterProblem":
@@ -255,7 +260,7 @@ class HelicopterProblem:
         cost = CostSpec.from_dict(nested if isinstance(nested, dict)
                                   else {k: data[k] for k in COST_FIELD_NAMES if k in data})
         return cls(cost, options=ModelOptions.from_dict(data.get("options")),
-                   bound_policy=data.get("bound_policy", "paper"),
+                   bound_policy=data.get("bound_policy", "paper"), controller=data.get("controller", "fuzzy"),
                    robust_scenarios=tuple(data.get("robust_scenarios", ROBUST_SCENARIOS)))
 
 

@@ -57,7 +57,7 @@ def config_from_args(args: argparse.Namespace) -> CampaignConfig:
                                                                           for f in COST_FIELDS}),
                           options=parse_option_pairs(args.option),
                           hyperparameters=parse_hyperparameters(args.hyperparameter), quick=args.quick,
-                          profile=args.profile, racing=args.racing)
+                          profile=args.profile, racing=args.racing, controller=args.controller)
 
 
 def add_cost_arguments(parser: argparse.ArgumentParser, cost_fields: tuple[CostField, ...] = COST_FIELDS) -> None:
@@ -196,6 +196,9 @@ def add_campaign_command(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--profile", default="paper", help="model profile: paper (as printed) or rig (Quanser rig); "
                                                       "--option values override it")
     p.add_argument("--option", action="append", metavar="NAME=VALUE", help="model option, e.g. t_final=2")
+    p.add_argument("--controller", default="fuzzy", choices=("fuzzy", "pid"),
+                   help="what the runs tune: the adaptive fuzzy controller (default) or the PID's 9 gains, on "
+                        "the same cost, each gain in [0, the pole-placement grids' largest] (a fair PID)")
     p.add_argument("--hyperparameter", action="append", metavar="ALG.NAME=VALUE",
                    help="algorithm hyperparameter, e.g. mpso.elimination_period=40")
     p.add_argument("--out", help="results folder (default results/<kind>-r<runs>-i<iterations>-p<population>-s<seed>)")

@@ -29,7 +29,8 @@ from ..spec import OptimizationSpec, SpecLimits
 FORMAT = 3  # 3: rig v2 ("rig" before it is "rig_v1"); 2: the cost nested (a CostSpec); 1: its fields flat
 QUICK = {"runs": 3, "iterations": 20, "population": 10}  # every algorithm, the model unchanged
 # what must match for a rerun to resume a campaign folder (runs and algorithms may change); and every cost field
-RESUME_FIELDS = ("iterations", "population", "seed", "bound_policy", "options", "profile")
+RESUME_FIELDS = ("iterations", "population", "seed", "bound_policy", "options", "profile", "controller")
+CONTROLLER_CHOICES = ("fuzzy", "pid")  # what the runs tune: the adaptive fuzzy controller's 25, or the PID's 9 gains
 
 
 class CampaignConfigError(FieldError):
@@ -75,11 +76,14 @@ class CampaignConfig:
     quick: bool = False
     profile: str = DEFAULT_PROFILE  # model profile under `options` (which hold every option, resolved)
     racing: bool = True  # exact racing: the same runs, less simulation (only the race-safe algorithms race)
+    controller: str = "fuzzy"  # "pid": the optimizers tune the PID baseline's 9 gains on the same cost (issue 30)
 
     def __post_init__(self) -> None:
         _positive_int("runs", self.runs)
         if not isinstance(self.racing, bool):
             raise CampaignConfigError("racing", f"must be true or false, got {self.racing!r}")
+        if self.controller not in CONTROLLER_CHOICES:
+            raise CampaignConfigError("controller", f"must be one of {list(CONTROLLER_CHOICES)}, got {self.controller!r}")
         _positive_int("iterations", self.iterations)
         _positive_int("population", self.population, 2)
         _positive_int("seed", self.seed, 0)
@@ -133,7 +137,7 @@ class CampaignConfig:
         options = replace(self.model_options, **changes) if changes else self.model_options
         cost = self.cost if step_check is None else replace(self.cost, step_check=step_check,
                                                             step_tolerance=self.cost.step_tolerance if step_check else None)
-        return HelicopterProblem(cost, options=options, bound_policy=self.bound_policy,
+        return HelicopterProblem(cost, options=options, bound_policy=self.bound_policy, controller=self.controller,
                                  robust_scenarios=self.scenarios)
 
     @property

@@ -43,6 +43,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..decision import DEFAULT_PRESET, PRESETS
+from ..pid import PID_PRESETS, pid_preset_for
 from ..task_pools import available_cores, cap_numba_threads
 from ..optimize import SOLVERS, create_solver
 from .config import CampaignConfig
@@ -121,9 +122,12 @@ def evaluations_per_run(config: CampaignConfig, algorithm: str) -> tuple[int, fl
 def probe_candidates(config: CampaignConfig, n: int, seed: int = 0, spread: float = 0.02) -> np.ndarray:
     """n candidates around the profile's preset (or the default one), jittered by ``spread`` of the
     search range, inside the bounds: at 2 % they simulate their whole time."""
-    name = next((p for p, r in PRESETS.items() if r["profile"] == config.profile), DEFAULT_PRESET)
     bounds = config.problem().bounds_for(config.algorithms[0])
-    centre = np.clip(PRESETS[name]["vector"], bounds[:, 0], bounds[:, 1])
+    if config.controller == "pid":  # the profile's pole-placement PID
+        preset = PID_PRESETS[pid_preset_for(config.profile)]["vector"]
+    else:
+        preset = PRESETS[next((p for p, r in PRESETS.items() if r["profile"] == config.profile), DEFAULT_PRESET)]["vector"]
+    centre = np.clip(preset, bounds[:, 0], bounds[:, 1])
     rng = np.random.default_rng(seed)
     jitter = rng.uniform(-spread, spread, size=(n, len(centre))) * (bounds[:, 1] - bounds[:, 0])
     return np.clip(centre + jitter, bounds[:, 0], bounds[:, 1])

@@ -74,6 +74,11 @@ PAPER_TABLE2_RMSE = {"mpso": 0.187, "pso": 0.236}
 PAPER_PRESET = {"mpso": "paper_mpso", "pso": "paper_pso"}
 
 
+def parameter_names(config: CampaignConfig) -> tuple[str, ...]:
+    """The names of what the campaign's runs tune: the fuzzy controller's 25, or the PID's 9 gains."""
+    return PID_PARAM_NAMES if config.controller == "pid" else PARAM_NAMES
+
+
 def label(alg: str) -> str:
     return REGISTRY[alg].label if alg in REGISTRY else alg
 
@@ -158,7 +163,7 @@ def compute_tables(config: CampaignConfig, runs: dict) -> dict[str, Any]:
                               "diverged_cost": config.diverged_cost}
     tables["table5"] = [_table5_row(a, by_alg[a], tables["diverged_cost"], bests[a]["run"]) for a in algs]
     tables["final_costs"] = {a: {str(rec["run"]): rec["best_cost"] for rec in by_alg[a]} for a in algs}
-    tables["table2"] = {"parameters": list(PARAM_NAMES),
+    tables["table2"] = {"parameters": list(parameter_names(config)),
                         "bests": {a: {"run": bests[a]["run"], "seed": bests[a]["seed"], "rmse": bests[a]["best_cost"],
                                       "params": bests[a]["params"]} for a in algs}}
 
@@ -205,9 +210,10 @@ def simulation_tables(config: CampaignConfig, tables: dict[str, Any]) -> dict[st
     options = config.model_options
     bests = tables["table2"]["bests"]
     algs = list(bests)
-    X = np.array([[bests[a]["params"][n] for n in PARAM_NAMES] for a in algs]) if algs else np.zeros((0, 25))
+    names = parameter_names(config)
+    X = np.array([[bests[a]["params"][n] for n in names] for a in algs]) if algs else np.zeros((0, len(names)))
     robustness, results = [], {}
-    controllers = [(a, label(a), np.array([bests[a]["params"][n] for n in PARAM_NAMES]), "fuzzy") for a in algs]
+    controllers = [(a, label(a), np.array([bests[a]["params"][n] for n in names]), config.controller) for a in algs]
     pid_name = pid_preset_for(config.profile)
     controllers.append(("pid", PID_PRESETS[pid_name]["label"], pid_name, "pid"))
     refined = options.refined()
@@ -437,7 +443,8 @@ def _pid_claim(config: CampaignConfig, tables: dict[str, Any], rob: dict[tuple[s
     pid, floor = rob[("pid", "nominal")], tables["diverged_cost"]
     pid_name = pid_preset_for(config.profile)
     below = [a for a in algs if tables["table2"]["bests"][a]["rmse"] < tables.get("pid_cost", math.inf)]
-    text = (f"**Optimized fuzzy vs the PID baseline (`{pid_name}`, pole placement):** on the campaign's cost J "
+    tuned = "fuzzy" if config.controller == "fuzzy" else "PID"
+    text = (f"**Optimized {tuned} vs the PID baseline (`{pid_name}`, pole placement):** on the campaign's cost J "
             f"(PID {fmt_cost(tables.get('pid_cost'), floor)}) the best run is below the PID's for "
             f"{count_phrase(len(below), len(algs), 'algorithm')}"
             + (f" ({', '.join(label(a) for a in below)})" if below and len(below) < len(algs) else "") + ". ")
@@ -447,7 +454,7 @@ def _pid_claim(config: CampaignConfig, tables: dict[str, Any], rob: dict[tuple[s
         theirs = rob[("pid", scenario)]
         if fuzzy and (theirs["diverged"] or min(r["rmse"] for r in fuzzy) < theirs["rmse"]):
             wins.append(get_scenario(scenario).label)
-    text += (f"The lowest fuzzy RMSE is below the PID's in {count_phrase(len(wins), len(config.scenarios), 'scenario')}"
+    text += (f"The lowest {tuned} RMSE is below the PID's in {count_phrase(len(wins), len(config.scenarios), 'scenario')}"
              + (f" ({', '.join(wins)})" if wins and len(wins) < len(config.scenarios) else "") + ". ")
     nominal = [rob[(a, "nominal")] for a in algs if not rob[(a, "nominal")]["diverged"]]
     if nominal and not pid["diverged"]:
@@ -456,7 +463,7 @@ def _pid_claim(config: CampaignConfig, tables: dict[str, Any], rob: dict[tuple[s
             return f"{fmt(min(values), digits)} to {fmt(max(values), digits)}"
         text += (f"Nominal effort and chattering: the PID's IACS {fmt(pid['iacs'], 1)}, propellers' total variation "
                  f"{fmt(pid['force_variation'], 1)} N/s, rotor saturated {pid['saturated']:.1%} of the samples; the "
-                 f"bounded fuzzy bests' {span('iacs', 1)}, {span('force_variation', 1)} N/s, "
+                 f"bounded {tuned} bests' {span('iacs', 1)}, {span('force_variation', 1)} N/s, "
                  f"{min(r['saturated'] for r in nominal):.1%} to {max(r['saturated'] for r in nominal):.1%}. ")
     return text + "One best run against one baseline: a measurement, not a test."
 
@@ -503,7 +510,8 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str, o
     B: list[tuple] = []
     opts = config.model_options
     floor = tables["diverged_cost"]
-    B.append(("h", 1, f"Campaign report: {plural(config.runs, 'run')} x {plural(len(config.algorithms), 'algorithm')}"))
+    B.append(("h", 1, f"Campaign report: {plural(config.runs, 'run')} x {plural(len(config.algorithms), 'algorithm')}"
+                      + (", tuning the PID's gains" if config.controller == "pid" else "")))
     B.append(("p", f"**Model profile:** {_profile_text(config)} Model options changed from the defaults: "
                    f"{changed_options(config)} ({_loop_description(opts)}, T = {opts.t_final:g} s)."))
     B.append(("p", f"**Cost of a candidate:** {config.cost_description}. A final cost of {floor:g} or more is the "
@@ -573,15 +581,18 @@ def _blocks(config: CampaignConfig, tables: dict[str, Any], outcome_note: str, o
 
     B.append(("h", 2, "Table 2: parameters of each algorithm's best run"))
     bests = tables["table2"]["bests"]
-    paper_cols = [a for a in ("mpso", "pso") if a in bests]
+    fuzzy = config.controller == "fuzzy"
+    paper_cols = [a for a in ("mpso", "pso") if a in bests] if fuzzy else []  # the paper's are fuzzy controllers
     header = ["parameter", *[f"{label(a)} (run {bests[a]['run']})" for a in bests],
               *[f"paper {label(a)}" for a in paper_cols]]
     rows = [[n, *[fmt(bests[a]["params"][n], 3) for a in bests],
              *[fmt(float(PRESETS[PAPER_PRESET[a]]["vector"][i]), 2) for a in paper_cols]]
-            for i, n in enumerate(PARAM_NAMES)]
+            for i, n in enumerate(parameter_names(config))]
     rows.append(["cost", *[fmt_cost(bests[a]["rmse"], floor) for a in bests],
                  *[fmt(PAPER_TABLE2_RMSE[a], 3) for a in paper_cols]])
-    B.append(("p", "Centres are magnitudes (c_NL = -value, c_PL = +value; the print's c_PL = -c_NM read as -c_NL)."))
+    B.append(("p", "Centres are magnitudes (c_NL = -value, c_PL = +value; the print's c_PL = -c_NM read as -c_NL)."
+              if fuzzy else "The PID's gains [Kp, Ki, Kd] per axis (eps roll, psi yaw, theta pitch), each searched in "
+                            "[0, the pole-placement grids' largest] (heli_core.pid.pid_search_bounds)."))
     B.append(("table", header, rows))
 
     B.append(("h", 2, "Table 3: IACS (eq. 21) of the bests, nominal scenario"))
@@ -906,7 +917,7 @@ def published_bests(config: CampaignConfig, tables: dict[str, Any]) -> dict[str,
         rob.setdefault(r["controller"], {})[r["scenario"]] = {
             k: r[k] for k in ("rmse", "iacs", "diverged", "peak_demand", "saturated", "rmse_refined")}
     bests = tables["table2"]["bests"]
-    controllers = {a: {"controller": "fuzzy", "run": bests[a].get("run"), "cost": bests[a]["rmse"],
+    controllers = {a: {"controller": config.controller, "run": bests[a].get("run"), "cost": bests[a]["rmse"],
                        "params": bests[a]["params"], "metrics": rob[a]} for a in bests}
     pid_name = pid_preset_for(config.profile)
     controllers["pid"] = {"controller": "pid", "preset": pid_name,
@@ -962,7 +973,7 @@ def build_report(out: Path | str, outcome_note: str = "", options: ReportOptions
     tdir = out / "tables"
     bests = tables["table2"]["bests"]
     _write_csv(tdir / "table2_params.csv", [{"parameter": n, **{a: bests[a]["params"][n] for a in bests}}
-                                            for n in PARAM_NAMES] + [{"parameter": "rmse", **{a: bests[a]["rmse"] for a in bests}}])
+                                            for n in tables["table2"]["parameters"]] + [{"parameter": "rmse", **{a: bests[a]["rmse"] for a in bests}}])
     _write_csv(tdir / "table3_iacs.csv", tables["table3"])
     _write_csv(tdir / "table5_summary.csv", tables["table5"])
     _write_csv(tdir / "table6_wilcoxon.csv", tables["table6"]["rows"])

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..decision import dict_from_vector
+from ..pid import PID_PARAM_NAMES
 from ..task_pools import CANCEL, TaskPool
 from ..optimize import create_solver
 from ..problem import HelicopterProblem
@@ -371,13 +372,20 @@ def run_campaign(config: CampaignConfig, out: Path | str, executor: TaskPool, *,
     return outcome
 
 
+def params_of(config: CampaignConfig, x: Any) -> dict[str, float]:
+    """A run's best as named parameters: the fuzzy controller's 25, or the PID's 9 gains."""
+    if config.controller == "pid":
+        return dict(zip(PID_PARAM_NAMES, (float(v) for v in x), strict=True))
+    return dict_from_vector(x)
+
+
 def _save_run(out: Path, config: CampaignConfig, key: tuple[str, int], payload: dict, result: dict) -> None:
     alg, run = key
     record = {
         "format": RUN_FORMAT, "algorithm": alg, "run": run, "seed": payload["seed"],
         "population": config.population, "iterations": config.iterations,
         "hyperparameters": payload["hyperparameters"], "problem": payload["problem"],
-        "params": dict_from_vector(result["best_x"]),
+        "params": params_of(config, result["best_x"]),
         **{k: v for k, v in result.items()},
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "python": sys.version.split()[0],
