@@ -3,7 +3,8 @@
 docs/RESULTS.md quotes the paper-size studies through here. ``published_section(out, level)``
 renders the folder's finished runs through ``render_report`` (the tables, Fig. 8's medians and
 every claim with its test, n and p) and fits the markdown under a heading of ``level``;
-``replace_section`` puts it between the document's two markers for that folder.
+``replace_section`` puts it between the document's two markers for that folder (a marker whose key
+joins two folders with "+" holds their comparison: heli_core.campaign.comparison).
 tools/publish_study.py writes it, and tests/core/test_published.py renders it again from the
 same runs and fails unless the document holds exactly that text.
 """
@@ -19,6 +20,7 @@ from .runner import load_config, load_runs
 
 _FIGURE_LINK = re.compile(r"^\[(?P<title>[^\]]+)\]\((?P<file>[\w.-]+\.html)\)$", re.MULTILINE)
 _HEADING = re.compile(r"^(#+) ", re.MULTILINE)
+_KEYS = re.compile(r"<!-- generated from docs/results/([\w.+-]+) by tools/publish_study.py")
 
 
 class SectionError(ValueError):
@@ -50,13 +52,31 @@ def published_section(out: Path | str, level: int = 2) -> str:
     file the campaign's ``--report-only`` writes into the folder (figures are not kept in git)."""
     out = Path(out)
     config = load_config(out)
-    markdown = render_report(config, load_runs(out, config), progress_note(out),
-                             title=f"HeliTune campaign {out.name}")["markdown"]
+    runs = load_runs(out, config)
+    markdown = render_report(config, runs, progress_note(out), title=f"HeliTune campaign {out.name}")["markdown"]
+    if not runs:  # the tables would be empty: the top and "What holds" say so
+        markdown = markdown.split("\n## Table 5", 1)[0]
     markdown = _HEADING.sub(lambda m: "#" * (len(m.group(1)) + level - 1) + " ", markdown)
     where = f"docs/results/{out.name}"
     markdown = _FIGURE_LINK.sub(lambda m: f"*{m.group('title')}*: `{where}/{m.group('file')}`, written by the "
                                           f"campaign's command with `--report-only`.", markdown)
     return markdown.strip() + "\n"
+
+
+def section_for(key: str, results: Path, level: int = 2) -> str:
+    """The generated section of a marker's key: a results folder's report, or for
+    "<fuzzy folder>+<PID folder>" the comparison of the two (heli_core.campaign.comparison)."""
+    if "+" in key:
+        from .comparison import comparison_markdown
+
+        fuzzy, pid = key.split("+", 1)
+        return comparison_markdown(results / fuzzy, results / pid, level)
+    return published_section(results / key, level)
+
+
+def section_keys(text: str) -> list[str]:
+    """The keys of the generated sections of a document, in order."""
+    return _KEYS.findall(text)
 
 
 def section_of(text: str, name: str) -> str:
@@ -76,4 +96,5 @@ def replace_section(text: str, name: str, section: str) -> str:
     return f"{head}{begin}\n\n{section.strip()}\n\n{end}{tail}"
 
 
-__all__ = ["markers", "progress_note", "published_section", "section_of", "replace_section", "SectionError"]
+__all__ = ["markers", "progress_note", "published_section", "section_for", "section_keys", "section_of",
+           "replace_section", "SectionError"]

@@ -15,14 +15,16 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.stats import mannwhitneyu
 
-from heli_core.campaign.published import published_section, section_of
+from heli_core.campaign.comparison import SWEEP_DRAWS, contenders
+from heli_core.campaign.published import section_for, section_keys, section_of
+from heli_core.options import options_for_profile as _options
+from heli_core.robustness import draw_variations, run_draw
 from heli_core.campaign.runner import load_config, load_runs
 from heli_core.pid import PID_PRESETS
 from heli_core.pid_tuning import rig_pid_problem
@@ -35,7 +37,10 @@ from heli_core.preset_figures import preset_metrics
 ROOT = Path(__file__).resolve().parents[2]
 RESULT_FILES = sorted((ROOT / "docs" / "results").glob("*.json")) + sorted((ROOT / "docs" / "results").glob("*/bests.json"))
 RESULTS_TEXT = (ROOT / "docs" / "RESULTS.md").read_text()
-SECTIONS = re.findall(r"<!-- generated from docs/results/([\w.-]+) by tools/publish_study.py", RESULTS_TEXT)
+KEYS = section_keys(RESULTS_TEXT)
+SECTIONS = [k for k in KEYS if "+" not in k]  # a study folder's report
+COMPARISONS = [k for k in KEYS if "+" in k]  # "<fuzzy folder>+<PID folder>": their comparison
+RESULTS_DIR = ROOT / "docs" / "results"
 PRESET_FILES = load_preset_files()
 TOL = 1e-9
 
@@ -102,14 +107,14 @@ def test_published_rig_controllers_are_ones_a_rig_could_fly(name):
     assert limits.rotor_limits and limits.rotor_thrust_max < 3.0
 
 
-def test_the_paper_size_rig_study_has_a_generated_section():
-    assert "rig2-r25-i500-p30" in SECTIONS
+def test_the_paper_size_rig_study_and_its_pid_comparison_have_generated_sections():
+    assert "rig2-r25-i500-p30" in SECTIONS and any(k.startswith("rig2-r25-i500-p30+") for k in COMPARISONS)
 
 
-@pytest.mark.parametrize("name", SECTIONS)
-def test_every_generated_section_is_what_its_runs_give(name):
-    assert section_of(RESULTS_TEXT, name) == published_section(ROOT / "docs" / "results" / name), (
-        f"docs/RESULTS.md's section for {name} is not what its runs give: run tools/publish_study.py")
+@pytest.mark.parametrize("key", KEYS)
+def test_every_generated_section_is_what_its_runs_give(key):
+    assert section_of(RESULTS_TEXT, key) == section_for(key, RESULTS_DIR), (
+        f"docs/RESULTS.md's section for {key} is not what its runs give: run tools/publish_study.py")
 
 
 @pytest.mark.parametrize("name", SECTIONS)
@@ -140,13 +145,16 @@ def test_the_generated_claims_point_the_way_the_runs_do(name):
     runs = load_runs(out, config)
     section = section_of(RESULTS_TEXT, name)
     final = {a: [rec["best_cost"] for (alg, _), rec in sorted(runs.items()) if alg == a] for a in config.algorithms}
+    if not (final["mpso"] and final["pso"]):
+        assert "- No run has finished yet: there is nothing to test." in section or not runs
+        return
     # MPSO below PSO: the one-sided Mann-Whitney p and its verdict
     p = mannwhitneyu(final["mpso"], final["pso"], alternative="less").pvalue
     claim = _claim(section, "MPSO's final cost is lower than PSO's")
     assert f"p = {p:.4f}" in claim
     assert ("holds" in claim.split("**")[1]) == (p < 0.05)
     # the PID's cost J on the campaign's own cost, through pid_tuning's problem (the rig cost)
-    if config.profile == "rig":
+    if config.profile == "rig" and config.controller == "fuzzy":
         pid_cost = float(rig_pid_problem()(PID_PRESETS["pid_rig"]["vector"][None, :])[0])
         below = [a for a in config.algorithms if final[a] and min(final[a]) < pid_cost]
         claim = _claim(section, "Optimized fuzzy vs the PID baseline")
@@ -158,3 +166,60 @@ def test_the_generated_claims_point_the_way_the_runs_do(name):
     settled = next(i + 1 for i in range(median.size) if np.all(np.abs(median[i:] - median[-1]) <= 0.01 * median[-1]))
     claim = _claim(section, "Convergence (Fig. 8)")
     assert f"at iteration {settled} of {config.iterations}: " + ("under" if settled < 50 else "not under") in claim
+
+
+def _comparison_folders(key: str) -> tuple[Path, Path]:
+    fuzzy, pid = key.split("+", 1)
+    return RESULTS_DIR / fuzzy, RESULTS_DIR / pid
+
+
+@pytest.mark.parametrize("key", COMPARISONS)
+def test_every_contender_has_its_sweep_and_every_eighth_draw_recomputes(key):
+    fuzzy, pid = _comparison_folders(key)
+    profile = load_config(fuzzy).profile
+    for contender in contenders(fuzzy, pid):
+        stored = json.loads((fuzzy / "sweeps" / f"{contender.key}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
+        assert stored["params"] == list(contender.params) and stored["controller"] == contender.controller
+        planned = draw_variations(SWEEP_DRAWS, stored["seed"])
+        assert len(stored["draws"]) == len(planned) == SWEEP_DRAWS
+        for draw in planned[::8]:
+            fresh = run_draw(np.array(contender.params), draw, _options(profile), "nominal", contender.controller)
+            old = stored["draws"][draw.index]
+            assert old["bounded"] is fresh.bounded, (contender.key, draw.index)
+            for field in ("rmse", "iacs", "saturated", "force_variation"):
+                assert math.isclose(old[field], getattr(fresh, field), rel_tol=TOL, abs_tol=TOL), \
+                    (contender.key, draw.index, field)
+
+
+@pytest.mark.parametrize("key", COMPARISONS)
+def test_the_comparisons_sentences_point_the_way_the_published_figures_do(key):
+    """From the study's bests.json and the PID preset's file (both recomputed above), not the module."""
+    fuzzy, pid = _comparison_folders(key)
+    section = section_of(RESULTS_TEXT, key)
+    config = load_config(fuzzy)
+    runs = load_runs(fuzzy, config)
+    (alg, run), _ = min(runs.items(), key=lambda item: (item[1]["best_cost"], item[0]))
+    best = json.loads((fuzzy / "bests.json").read_text())["controllers"][alg]
+    assert best["run"] == run
+    grid = PRESET_FILES["pid_rig"]["metrics"]
+
+    def cost(metrics):
+        return max(m["rmse"] + 0.01 * m["iacs"] / 20.0 for m in metrics.values())
+
+    costs = {"adaptive fuzzy": cost(best["metrics"]), "PID, pole placement": cost(grid)}
+    pid_runs = load_runs(pid, load_config(pid)) if (pid / "campaign.json").exists() else {}
+    if pid_runs:
+        (pid_alg, _), _ = min(pid_runs.items(), key=lambda item: (item[1]["best_cost"], item[0]))
+        costs["PID, searched"] = cost(json.loads((pid / "bests.json").read_text())["controllers"][pid_alg]["metrics"])
+    assert f"Lowest J: {min(costs, key=costs.get)}" in _claim(section, "Lowest J")
+    better = sum(best["metrics"][s]["rmse"] < grid[s]["rmse"] for s in grid)
+    words = {0: "none of the 4 scenarios", 4: "all 4 scenarios"}.get(better, f"{better} of the 4 scenarios")
+    assert words in _claim(section, "The fuzzy best tracks better than the PID, pole placement")
+    sweeps = {c.key: json.loads((fuzzy / "sweeps" / f"{c.key}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
+              for c in contenders(fuzzy, pid)}
+    line = _claim(section, "Robustness sweep")
+    for k, stored in sweeps.items():
+        bounded = sum(d["bounded"] for d in stored["draws"])
+        assert f"bounded in {bounded} of {SWEEP_DRAWS} draws" in line
+        rule = "at or above" if bounded >= 0.95 * SWEEP_DRAWS else "below"
+        assert f"({bounded / SWEEP_DRAWS:.1%}, {rule} the publication rule's 95 %)" in line

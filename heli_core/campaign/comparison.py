@@ -1,0 +1,223 @@
+"""The fuzzy controller against the PID on equal terms (issue 30, item 6), from the studies' folders.
+
+Three controllers on one profile and cost: the fuzzy study's best run, the PID search's best run
+(``helitune campaign --controller pid``: the same optimizers on the same cost), and the profile's
+pole-placement PID (its grid search on that cost). Each is simulated in every scenario of the
+profile, with its tracking (RMSE), its effort (IACS), how often a rotor command is clipped, and how
+much the propellers' forces chatter (total variation per second); and each is put through the
+robustness sweep (heli_core.robustness: 200 draws of the rig's uncertain parts), recorded beside
+the study because a sweep takes a minute (``record_sweeps``). ``comparison_markdown`` writes the
+section docs/RESULTS.md quotes; every sentence in it is a measurement this module recomputes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..options import options_for_profile
+from ..pid import PID_PRESETS, pid_preset_for
+from ..robustness import force_variation, robustness_sweep
+from ..scenarios import get_scenario
+from ..simulate import simulate
+from .report import count_phrase, fmt, label, parameter_names
+from .runner import load_config, load_runs
+
+SWEEP_DRAWS = 200  # the publication rule's sweep (docs/RESULTS.md, rig v2: >= 95 % of the draws bounded)
+SWEEP_SEED = 0
+SWEEP_SCENARIO = "nominal"
+
+
+@dataclass(frozen=True)
+class Contender:
+    """One controller of the comparison: what it is, where it came from, its parameters."""
+
+    key: str  # "fuzzy", "pid_search", "pid_grid": the sweep file's name too
+    title: str
+    controller: str  # "fuzzy" or "pid"
+    params: tuple[float, ...]
+    origin: str
+
+
+def best_of(out: Path) -> tuple[str, int, dict[str, float], float] | None:
+    """(algorithm, run, params, cost) of the folder's lowest final cost, or None without runs."""
+    config = load_config(out)
+    runs = load_runs(out, config)
+    if not runs:
+        return None
+    (alg, run), rec = min(runs.items(), key=lambda item: (item[1]["best_cost"], item[0]))
+    return alg, run, rec["params"], float(rec["best_cost"])
+
+
+def contenders(fuzzy_out: Path, pid_out: Path | None) -> list[Contender]:
+    """The fuzzy study's best, the PID search's best (when its folder has runs), the grid PID."""
+    config = load_config(fuzzy_out)
+    out = []
+    for folder, key, what in ((fuzzy_out, "fuzzy", "adaptive fuzzy"), (pid_out, "pid_search", "PID, searched")):
+        found = best_of(folder) if folder is not None and (folder / "campaign.json").exists() else None
+        if found:
+            alg, run, params, cost = found
+            names = parameter_names(load_config(folder))
+            out.append(Contender(key, f"{what} ({label(alg)} run {run})", "pid" if key == "pid_search" else "fuzzy",
+                                 tuple(float(params[n]) for n in names),
+                                 f"`docs/results/{folder.name}`, the lowest final cost of its runs ({fmt(cost)})"))
+    grid = pid_preset_for(config.profile)
+    out.append(Contender("pid_grid", f"PID, pole placement (`{grid}`)", "pid",
+                         tuple(float(v) for v in PID_PRESETS[grid]["vector"]),
+                         "the pole-placement grid search on the same cost (docs/MODEL.md, \"PID baseline\")"))
+    return out
+
+
+def scenario_figures(contender: Contender, profile: str, scenarios: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+    """Per scenario: RMSE, IACS, the share of samples with a clipped rotor command, the propellers'
+    total variation per second, the peak demand and whether it stayed bounded."""
+    options = options_for_profile(profile)
+    figures = {}
+    for scenario in scenarios:
+        res = simulate(np.array(contender.params), scenario=scenario, options=options, controller=contender.controller)
+        figures[scenario] = {"rmse": float(res.rmse), "iacs": float(res.iacs), "bounded": not res.diverged,
+                             "saturated": float(max(res.actuators.saturated_front, res.actuators.saturated_back)),
+                             "force_variation": force_variation(res), "peak_demand": float(res.actuators.peak_demand),
+                             "t_final": float(options.t_final)}
+    return figures
+
+
+def sweep_path(folder: Path, key: str) -> Path:
+    return folder / "sweeps" / f"{key}-{SWEEP_SCENARIO}-{SWEEP_DRAWS}-seed{SWEEP_SEED}.json"
+
+
+def run_sweep(contender: Contender, profile: str) -> dict[str, Any]:
+    """The robustness sweep of one contender, as its file records it (its parameters beside it)."""
+    sweep = robustness_sweep(np.array(contender.params), options_for_profile(profile), draws=SWEEP_DRAWS,
+                             seed=SWEEP_SEED, scenario=SWEEP_SCENARIO, controller=contender.controller)
+    return {"key": contender.key, "controller": contender.controller, "profile": profile,
+            "params": list(contender.params), **sweep.to_dict()}
+
+
+def record_sweeps(fuzzy_out: Path, pid_out: Path | None) -> list[str]:
+    """(Re)run the sweep of every contender whose file is missing or holds other parameters; the
+    keys rerun. The files sit in the fuzzy study's folder, under sweeps/."""
+    profile = load_config(fuzzy_out).profile
+    rerun = []
+    for contender in contenders(fuzzy_out, pid_out):
+        path = sweep_path(fuzzy_out, contender.key)
+        stored = json.loads(path.read_text()) if path.exists() else None
+        if stored is None or stored["params"] != list(contender.params):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(run_sweep(contender, profile), indent=1, allow_nan=False) + "\n")
+            rerun.append(contender.key)
+    return rerun
+
+
+def _sweep_summary(stored: dict[str, Any]) -> dict[str, Any]:
+    draws = stored["draws"]
+    bounded = [d for d in draws if d["bounded"]]
+    return {"draws": len(draws), "bounded": len(bounded),
+            "median_rmse": float(np.median([d["rmse"] for d in bounded])) if bounded else math.nan,
+            "median_variation": float(np.median([d["force_variation"] for d in bounded])) if bounded else math.nan,
+            "mean_saturated": float(np.mean([d["saturated"] for d in bounded])) if bounded else math.nan}
+
+
+def compare(fuzzy_out: Path, pid_out: Path | None = None) -> dict[str, Any]:
+    """Every contender's figures per scenario, its cost J recomputed from them, and its sweep's
+    summary (None where its file is missing or stale: record_sweeps writes it)."""
+    config = load_config(fuzzy_out)
+    weight = float(config.cost.effort_weight or 0.0)
+    rows = []
+    for contender in contenders(fuzzy_out, pid_out):
+        figures = scenario_figures(contender, config.profile, config.scenarios)
+        j = max(f["rmse"] + weight * f["iacs"] / f["t_final"] for f in figures.values())
+        if any(not f["bounded"] for f in figures.values()):
+            j = math.inf
+        path = sweep_path(fuzzy_out, contender.key)
+        stored = json.loads(path.read_text()) if path.exists() else None
+        fresh = stored is not None and stored["params"] == list(contender.params)
+        rows.append({"contender": contender, "figures": figures, "cost": j,
+                     "sweep": _sweep_summary(stored) if fresh else None})
+    return {"profile": config.profile, "scenarios": config.scenarios, "effort_weight": weight, "rows": rows,
+            "pid_folder": pid_out.name if pid_out is not None else None}
+
+
+def comparison_markdown(fuzzy_out: Path, pid_out: Path | None = None, level: int = 2) -> str:
+    """The comparison as a section of docs/RESULTS.md: its table and its measured sentences."""
+    data = compare(fuzzy_out, pid_out)
+    rows, scenarios = data["rows"], data["scenarios"]
+    h = "#" * level
+    lines = [f"{h} The fuzzy controller against the PID, on equal terms", ""]
+    lines.append("Each controller below was tuned on the same cost: "
+                 + "; ".join(f"**{r['contender'].title}**: {r['contender'].origin}" for r in rows) + ".")
+    if not any(r["contender"].key == "pid_search" for r in rows):
+        where = f"`docs/results/{data['pid_folder']}`" if data["pid_folder"] else "a PID study's folder"
+        lines.append("")
+        lines.append(f"No PID search has finished a run yet ({where}): the PID here is the pole-placement one only.")
+    lines += ["", f"J = the worst over the scenarios of RMSE + {data['effort_weight']:g} IACS / T, recomputed from "
+              "the figures at the plant step (the campaigns' J also took the worse of the step and half of it). "
+              "*saturated*: the share of samples at which a rotor command was clipped; *total variation*: both "
+              "propellers' |dF| summed over the run, per second (how much the control chatters).", ""]
+    header = ["controller", "J", *[f"RMSE {get_scenario(s).label}" for s in scenarios], "IACS nominal",
+              "saturated nominal", "total variation nominal [N/s]", "peak demand nominal [N]"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        f = r["figures"]
+        lines.append("| " + " | ".join([
+            r["contender"].title, fmt(r["cost"]) if math.isfinite(r["cost"]) else "diverged",
+            *[fmt(f[s]["rmse"]) if f[s]["bounded"] else "diverged" for s in scenarios],
+            fmt(f["nominal"]["iacs"], 1), f"{f['nominal']['saturated']:.1%}", fmt(f["nominal"]["force_variation"], 1),
+            fmt(f["nominal"]["peak_demand"], 2)]) + " |")
+    lines += ["", f"The robustness sweep ({SWEEP_DRAWS} draws, seed {SWEEP_SEED}, {SWEEP_SCENARIO}; the draws vary the "
+              "body mass, each propeller's gain, the reverse-thrust factor, the motor lag, the encoders and the noise "
+              "on the angles read: docs/MODEL.md, \"Robustness sweep\"); the medians and mean are over the bounded draws:", ""]
+    header = ["controller", "bounded", "median RMSE", "median total variation [N/s]", "mean saturated"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        s = r["sweep"]
+        lines.append("| " + " | ".join([r["contender"].title, *(
+            [f"{s['bounded']} of {s['draws']}", fmt(s["median_rmse"]), fmt(s["median_variation"], 1),
+             f"{s['mean_saturated']:.1%}"] if s else ["not recorded (tools/publish_study.py records it)", "", "", ""])])
+            + " |")
+    lines += ["", *[f"- {sentence}" for sentence in comparison_sentences(data)]]
+    return "\n".join(lines).strip() + "\n"
+
+
+def comparison_sentences(data: dict[str, Any]) -> list[str]:
+    """What the figures say, each sentence a measurement: the lowest J; per scenario, who tracks
+    best; effort and chattering; the sweep's bounded share."""
+    rows, scenarios = data["rows"], data["scenarios"]
+    by_key = {r["contender"].key: r for r in rows}
+    ranked = sorted(rows, key=lambda r: r["cost"])
+    out = [f"**Lowest J: {ranked[0]['contender'].title}** ({fmt(ranked[0]['cost'])}), then "
+           + ", ".join(f"{r['contender'].title} ({fmt(r['cost']) if math.isfinite(r['cost']) else 'diverged'})"
+                       for r in ranked[1:]) + "."]
+    fuzzy = by_key.get("fuzzy")
+    for key in ("pid_grid", "pid_search"):
+        pid = by_key.get(key)
+        if not (fuzzy and pid):
+            continue
+        better = [s for s in scenarios if fuzzy["figures"][s]["bounded"] and (
+            not pid["figures"][s]["bounded"] or fuzzy["figures"][s]["rmse"] < pid["figures"][s]["rmse"])]
+        out.append(f"**The fuzzy best tracks better than the {pid['contender'].title}** (lower RMSE) in "
+                   f"{count_phrase(len(better), len(scenarios), 'scenario')}"
+                   + (f" ({', '.join(get_scenario(s).label for s in better)})" if better and len(better) < len(scenarios)
+                      else "") + ".")
+    calm = min(rows, key=lambda r: r["figures"]["nominal"]["force_variation"])
+    effort = min(rows, key=lambda r: r["figures"]["nominal"]["iacs"])
+    out.append(f"**Nominal, the least chattering: {calm['contender'].title}** "
+               f"({fmt(calm['figures']['nominal']['force_variation'], 1)} N/s); **the least effort: "
+               f"{effort['contender'].title}** (IACS {fmt(effort['figures']['nominal']['iacs'], 1)}).")
+    swept = [r for r in rows if r["sweep"]]
+    if swept:
+        out.append("**Robustness sweep:** " + "; ".join(
+            f"{r['contender'].title} bounded in {r['sweep']['bounded']} of {r['sweep']['draws']} draws "
+            f"({r['sweep']['bounded'] / r['sweep']['draws']:.1%}, "
+            + ("at or above" if r["sweep"]["bounded"] >= 0.95 * r["sweep"]["draws"] else "below")
+            + " the publication rule's 95 %)" for r in swept) + ".")
+    return out
+
+
+__all__ = ["Contender", "best_of", "contenders", "compare", "comparison_markdown", "comparison_sentences",
+           "record_sweeps", "run_sweep", "sweep_path", "SWEEP_DRAWS"]
