@@ -20,12 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from ..decision import PRESETS
 from ..options import options_for_profile
 from ..pid import PID_PRESETS, pid_preset_for
 from ..robustness import force_variation, robustness_sweep
 from ..scenarios import get_scenario
 from ..simulate import simulate
-from .report import count_phrase, fmt, label, parameter_names
+from .report import STEP_TOLERANCE, count_phrase, fmt, label, parameter_names
 from .runner import load_config, load_runs
 
 SWEEP_DRAWS = 200  # the publication rule's sweep (docs/RESULTS.md, rig v2: >= 95 % of the draws bounded)
@@ -37,11 +38,16 @@ SWEEP_SCENARIO = "nominal"
 class Contender:
     """One controller of the comparison: what it is, where it came from, its parameters."""
 
-    key: str  # "fuzzy", "pid_search", "pid_grid": the sweep file's name too
+    key: str  # "fuzzy", "pid_search", "pid_grid", or "best-<algorithm>" (an algorithm's best of the study)
     title: str
     controller: str  # "fuzzy" or "pid"
     params: tuple[float, ...]
     origin: str
+    sweep_key: str = ""  # its sweep file's name: the key, or the algorithm's best's for the study's best
+
+    @property
+    def sweep_name(self) -> str:
+        return self.sweep_key or self.key
 
 
 def best_of(out: Path) -> tuple[str, int, dict[str, float], float] | None:
@@ -65,11 +71,29 @@ def contenders(fuzzy_out: Path, pid_out: Path | None) -> list[Contender]:
             names = parameter_names(load_config(folder))
             out.append(Contender(key, f"{what} ({label(alg)} run {run})", "pid" if key == "pid_search" else "fuzzy",
                                  tuple(float(params[n]) for n in names),
-                                 f"`docs/results/{folder.name}`, the lowest final cost of its runs ({fmt(cost)})"))
+                                 f"`docs/results/{folder.name}`, the lowest final cost of its runs ({fmt(cost)})",
+                                 f"best-{alg}" if key == "fuzzy" else ""))
     grid = pid_preset_for(config.profile)
     out.append(Contender("pid_grid", f"PID, pole placement (`{grid}`)", "pid",
                          tuple(float(v) for v in PID_PRESETS[grid]["vector"]),
                          "the pole-placement grid search on the same cost (docs/MODEL.md, \"PID baseline\")"))
+    return out
+
+
+def algorithm_bests(fuzzy_out: Path) -> list[Contender]:
+    """Every algorithm's best run of the study: the candidates for a published preset."""
+    config = load_config(fuzzy_out)
+    runs = load_runs(fuzzy_out, config)
+    out = []
+    for alg in config.algorithms:
+        mine = {r: rec for (a, r), rec in runs.items() if a == alg}
+        if mine:
+            run = min(mine, key=lambda r: (mine[r]["best_cost"], r))
+            names = parameter_names(config)
+            out.append(Contender(f"best-{alg}", f"{label(alg)} (run {run})", config.controller,
+                                 tuple(float(mine[run]["params"][n]) for n in names),
+                                 f"`docs/results/{fuzzy_out.name}`, {label(alg)}'s lowest final cost "
+                                 f"({fmt(float(mine[run]['best_cost']))})"))
     return out
 
 
@@ -95,23 +119,43 @@ def run_sweep(contender: Contender, profile: str) -> dict[str, Any]:
     """The robustness sweep of one contender, as its file records it (its parameters beside it)."""
     sweep = robustness_sweep(np.array(contender.params), options_for_profile(profile), draws=SWEEP_DRAWS,
                              seed=SWEEP_SEED, scenario=SWEEP_SCENARIO, controller=contender.controller)
-    return {"key": contender.key, "controller": contender.controller, "profile": profile,
+    return {"key": contender.sweep_name, "controller": contender.controller, "profile": profile,
             "params": list(contender.params), **sweep.to_dict()}
 
 
-def record_sweeps(fuzzy_out: Path, pid_out: Path | None) -> list[str]:
-    """(Re)run the sweep of every contender whose file is missing or holds other parameters; the
-    keys rerun. The files sit in the fuzzy study's folder, under sweeps/."""
-    profile = load_config(fuzzy_out).profile
-    rerun = []
+def swept(fuzzy_out: Path, pid_out: Path | None) -> list[Contender]:
+    """Every controller that needs a sweep: each algorithm's best of the study, and the PIDs."""
+    out = {c.sweep_name: c for c in algorithm_bests(fuzzy_out)}
     for contender in contenders(fuzzy_out, pid_out):
-        path = sweep_path(fuzzy_out, contender.key)
+        out.setdefault(contender.sweep_name, contender)
+    return list(out.values())
+
+
+def record_sweeps(fuzzy_out: Path, pid_out: Path | None) -> list[str]:
+    """(Re)run the sweep of every controller whose file is missing or holds other parameters (a
+    minute each); the names rerun. Files of bests no longer current are removed. They sit in the
+    fuzzy study's folder, under sweeps/."""
+    profile = load_config(fuzzy_out).profile
+    rerun, keep = [], set()
+    for contender in swept(fuzzy_out, pid_out):
+        path = sweep_path(fuzzy_out, contender.sweep_name)
+        keep.add(path.name)
         stored = json.loads(path.read_text()) if path.exists() else None
         if stored is None or stored["params"] != list(contender.params):
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(run_sweep(contender, profile), indent=1, allow_nan=False) + "\n")
-            rerun.append(contender.key)
+            rerun.append(contender.sweep_name)
+    for stale in (fuzzy_out / "sweeps").glob("*.json"):
+        if stale.name not in keep:
+            stale.unlink()
     return rerun
+
+
+def _stored_sweep(fuzzy_out: Path, contender: Contender) -> dict[str, Any] | None:
+    """The contender's sweep summary, or None where its file is missing or holds other parameters."""
+    path = sweep_path(fuzzy_out, contender.sweep_name)
+    stored = json.loads(path.read_text()) if path.exists() else None
+    return _sweep_summary(stored) if stored is not None and stored["params"] == list(contender.params) else None
 
 
 def _sweep_summary(stored: dict[str, Any]) -> dict[str, Any]:
@@ -131,16 +175,55 @@ def compare(fuzzy_out: Path, pid_out: Path | None = None) -> dict[str, Any]:
     rows = []
     for contender in contenders(fuzzy_out, pid_out):
         figures = scenario_figures(contender, config.profile, config.scenarios)
-        j = max(f["rmse"] + weight * f["iacs"] / f["t_final"] for f in figures.values())
-        if any(not f["bounded"] for f in figures.values()):
-            j = math.inf
-        path = sweep_path(fuzzy_out, contender.key)
-        stored = json.loads(path.read_text()) if path.exists() else None
-        fresh = stored is not None and stored["params"] == list(contender.params)
-        rows.append({"contender": contender, "figures": figures, "cost": j,
-                     "sweep": _sweep_summary(stored) if fresh else None})
+        j = _j(figures, weight)
+        rows.append({"contender": contender, "figures": figures, "cost": j, "sweep": _stored_sweep(fuzzy_out, contender)})
     return {"profile": config.profile, "scenarios": config.scenarios, "effort_weight": weight, "rows": rows,
-            "pid_folder": pid_out.name if pid_out is not None else None}
+            "pid_folder": pid_out.name if pid_out is not None else None,
+            "publication": publication(fuzzy_out)}
+
+
+def _j(figures: dict[str, dict[str, Any]], weight: float) -> float:
+    """The worst over the scenarios of RMSE + weight IACS / T; inf when one diverged."""
+    if any(not f["bounded"] for f in figures.values()):
+        return math.inf
+    return max(f["rmse"] + weight * f["iacs"] / f["t_final"] for f in figures.values())
+
+
+def publication(fuzzy_out: Path) -> dict[str, Any]:
+    """The publication rule (docs/RESULTS.md, rig v2) on every algorithm's best of the study:
+    bounded in every scenario, its cost moved by at most the step tolerance when the plant step is
+    refined, at least 95 % of the sweep's draws bounded; and whether it beats the profile's fuzzy
+    preset on J (from the same figures)."""
+    config = load_config(fuzzy_out)
+    weight = float(config.cost.effort_weight or 0.0)
+    tolerance = config.cost.step_tolerance if config.cost.step_tolerance is not None else STEP_TOLERANCE
+    preset = next((name for name, r in PRESETS.items() if r["profile"] == config.profile), None)
+    preset_j = _j(preset_metrics_figures(preset, config), weight) if preset else math.inf
+    bests = algorithm_bests(fuzzy_out)
+    rows = []
+    if bests:
+        X = np.array([c.params for c in bests])
+        at_dt = config.problem(step_check=False)(X)
+        refined = config.model_options.refined()
+        at_half = config.problem(step_check=False, dt=refined.dt, plant_substeps=refined.plant_substeps)(X)
+        for contender, c1, c2 in zip(bests, at_dt, at_half):
+            figures = scenario_figures(contender, config.profile, config.scenarios)
+            sweep = _stored_sweep(fuzzy_out, contender)
+            row = {"contender": contender, "cost": _j(figures, weight),
+                   "bounded_everywhere": all(f["bounded"] for f in figures.values()),
+                   "step_change": float(abs(c2 - c1)), "step_robust": bool(abs(c2 - c1) <= tolerance),
+                   "sweep": sweep, "sweep_ok": bool(sweep and sweep["bounded"] >= 0.95 * sweep["draws"])}
+            row["publishable"] = row["bounded_everywhere"] and row["step_robust"] and row["sweep_ok"]
+            row["beats_preset"] = row["cost"] < preset_j
+            rows.append(row)
+    return {"preset": preset, "preset_cost": preset_j, "tolerance": tolerance, "rows": rows}
+
+
+def preset_metrics_figures(name: str, config: Any) -> dict[str, dict[str, Any]]:
+    """A fuzzy preset's figures per scenario of the campaign's profile (simulated now)."""
+    record = PRESETS[name]
+    contender = Contender(name, name, "fuzzy", tuple(float(v) for v in record["vector"]), "preset")
+    return scenario_figures(contender, config.profile, config.scenarios)
 
 
 def comparison_markdown(fuzzy_out: Path, pid_out: Path | None = None, level: int = 2) -> str:
@@ -181,7 +264,39 @@ def comparison_markdown(fuzzy_out: Path, pid_out: Path | None = None, level: int
              f"{s['mean_saturated']:.1%}"] if s else ["not recorded (tools/publish_study.py records it)", "", "", ""])])
             + " |")
     lines += ["", *[f"- {sentence}" for sentence in comparison_sentences(data)]]
+    pub = data["publication"]
+    if pub["rows"]:
+        lines += ["", f"{h}# Which of the study's bests could be published", "",
+                  f"The publication rule (Part 2): bounded in every scenario; the cost moved by at most "
+                  f"{pub['tolerance']:g} when the plant step is refined; at least 95 % of the {SWEEP_DRAWS} sweep "
+                  f"draws bounded. Beside it, J against today's preset `{pub['preset']}` "
+                  f"(J {fmt(pub['preset_cost'])} from the same figures).", ""]
+        header = ["best", "J", "bounded in every scenario", "cost change, step refined", "sweep bounded",
+                  "publishable", f"J below `{pub['preset']}`'s"]
+        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for r in pub["rows"]:
+            sw = r["sweep"]
+            lines.append("| " + " | ".join([
+                r["contender"].title, fmt(r["cost"]) if math.isfinite(r["cost"]) else "diverged",
+                fmt(r["bounded_everywhere"]), fmt(r["step_change"], 6),
+                f"{sw['bounded']} of {sw['draws']}" if sw else "not recorded", fmt(r["publishable"]),
+                fmt(r["beats_preset"])]) + " |")
+        lines += ["", f"- {publication_sentence(pub)}"]
     return "\n".join(lines).strip() + "\n"
+
+
+def publication_sentence(pub: dict[str, Any]) -> str:
+    """Which bests pass the rule, and whether one of them should replace the preset."""
+    rows = pub["rows"]
+    ok = [r for r in rows if r["publishable"]]
+    better = [r for r in ok if r["beats_preset"]]
+    text = (f"**Publishable: {count_phrase(len(ok), len(rows), 'best')}**"
+            + (f" ({', '.join(r['contender'].title for r in ok)})" if ok and len(ok) < len(rows) else "") + "; ")
+    if better:
+        top = min(better, key=lambda r: r["cost"])
+        return text + (f"**{top['contender'].title} passes and its J ({fmt(top['cost'])}) is below `{pub['preset']}`'s "
+                       f"({fmt(pub['preset_cost'])})**: it is the candidate to replace the preset.")
+    return text + f"**none that passes has a J below `{pub['preset']}`'s ({fmt(pub['preset_cost'])})**: the preset stays."
 
 
 def comparison_sentences(data: dict[str, Any]) -> list[str]:
@@ -219,5 +334,6 @@ def comparison_sentences(data: dict[str, Any]) -> list[str]:
     return out
 
 
-__all__ = ["Contender", "best_of", "contenders", "compare", "comparison_markdown", "comparison_sentences",
-           "record_sweeps", "run_sweep", "sweep_path", "SWEEP_DRAWS"]
+__all__ = ["Contender", "algorithm_bests", "best_of", "contenders", "compare", "comparison_markdown",
+           "comparison_sentences", "publication", "publication_sentence", "record_sweeps", "run_sweep", "swept",
+           "sweep_path", "SWEEP_DRAWS"]

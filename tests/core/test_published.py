@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from scipy.stats import mannwhitneyu
 
-from heli_core.campaign.comparison import SWEEP_DRAWS, contenders
+from heli_core.campaign.comparison import SWEEP_DRAWS, contenders, swept
 from heli_core.campaign.published import section_for, section_keys, section_of
 from heli_core.options import options_for_profile as _options
 from heli_core.robustness import draw_variations, run_draw
@@ -177,8 +177,10 @@ def _comparison_folders(key: str) -> tuple[Path, Path]:
 def test_every_contender_has_its_sweep_and_every_eighth_draw_recomputes(key):
     fuzzy, pid = _comparison_folders(key)
     profile = load_config(fuzzy).profile
-    for contender in contenders(fuzzy, pid):
-        stored = json.loads((fuzzy / "sweeps" / f"{contender.key}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
+    names = {c.sweep_name for c in swept(fuzzy, pid)}
+    assert {p.name for p in (fuzzy / "sweeps").glob("*.json")} == {f"{n}-nominal-{SWEEP_DRAWS}-seed0.json" for n in names}
+    for contender in swept(fuzzy, pid):
+        stored = json.loads((fuzzy / "sweeps" / f"{contender.sweep_name}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
         assert stored["params"] == list(contender.params) and stored["controller"] == contender.controller
         planned = draw_variations(SWEEP_DRAWS, stored["seed"])
         assert len(stored["draws"]) == len(planned) == SWEEP_DRAWS
@@ -215,7 +217,7 @@ def test_the_comparisons_sentences_point_the_way_the_published_figures_do(key):
     better = sum(best["metrics"][s]["rmse"] < grid[s]["rmse"] for s in grid)
     words = {0: "none of the 4 scenarios", 4: "all 4 scenarios"}.get(better, f"{better} of the 4 scenarios")
     assert words in _claim(section, "The fuzzy best tracks better than the PID, pole placement")
-    sweeps = {c.key: json.loads((fuzzy / "sweeps" / f"{c.key}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
+    sweeps = {c.key: json.loads((fuzzy / "sweeps" / f"{c.sweep_name}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
               for c in contenders(fuzzy, pid)}
     line = _claim(section, "Robustness sweep")
     for k, stored in sweeps.items():
@@ -223,3 +225,35 @@ def test_the_comparisons_sentences_point_the_way_the_published_figures_do(key):
         assert f"bounded in {bounded} of {SWEEP_DRAWS} draws" in line
         rule = "at or above" if bounded >= 0.95 * SWEEP_DRAWS else "below"
         assert f"({bounded / SWEEP_DRAWS:.1%}, {rule} the publication rule's 95 %)" in line
+
+
+@pytest.mark.parametrize("key", COMPARISONS)
+def test_the_publication_verdict_follows_the_rule_on_the_published_data(key):
+    """Bounded everywhere (bests.json), step-robust (the report's step check in tables.json), 95 % of
+    the sweep bounded (the sweep files), and J below today's preset (its file's figures)."""
+    fuzzy, _ = _comparison_folders(key)
+    config = load_config(fuzzy)
+    bests = json.loads((fuzzy / "bests.json").read_text())["controllers"]
+    step = {r["algorithm"]: r for r in json.loads((fuzzy / "tables.json").read_text())["step_check"]}
+    preset = next(n for n, r in PRESET_FILES.items() if r["profile"] == config.profile and r["controller"] == "fuzzy")
+
+    def cost(metrics):
+        return max(m["rmse"] + 0.01 * m["iacs"] / 20.0 for m in metrics.values())
+
+    passing, better = [], []
+    for alg in config.algorithms:
+        if alg not in bests:
+            continue
+        sweep = json.loads((fuzzy / "sweeps" / f"best-{alg}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
+        ok = (not any(m["diverged"] for m in bests[alg]["metrics"].values())
+              and abs(step[alg]["difference"]) <= config.cost.step_tolerance
+              and sum(d["bounded"] for d in sweep["draws"]) >= 0.95 * SWEEP_DRAWS)
+        if ok:
+            passing.append(alg)
+            if cost(bests[alg]["metrics"]) < cost(PRESET_FILES[preset]["metrics"]):
+                better.append(alg)
+    line = _claim(section_of(RESULTS_TEXT, key), "Publishable")
+    n = sum(alg in bests for alg in config.algorithms)
+    words = {0: f"none of the {n} bests", n: f"all {n} bests"}.get(len(passing), f"{len(passing)} of the {n} bests")
+    assert f"**Publishable: {words}**" in line
+    assert ("the preset stays" in line) == (not better)
