@@ -252,6 +252,17 @@ def comparison_markdown(fuzzy_out: Path, pid_out: Path | None = None, level: int
             *[fmt(f[s]["rmse"]) if f[s]["bounded"] else "diverged" for s in scenarios],
             fmt(f["nominal"]["iacs"], 1), f"{f['nominal']['saturated']:.1%}", fmt(f["nominal"]["force_variation"], 1),
             fmt(f["nominal"]["peak_demand"], 2)]) + " |")
+    lines += ["", "Every scenario, with the effort, the time saturated and the chattering beside the tracking:", ""]
+    header = ["controller", "scenario", "RMSE", "IACS", "saturated", "total variation [N/s]", "peak demand [N]",
+              "bounded"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        for scenario in scenarios:
+            f = r["figures"][scenario]
+            lines.append("| " + " | ".join([
+                r["contender"].title, get_scenario(scenario).label, fmt(f["rmse"]) if f["bounded"] else "diverged",
+                fmt(f["iacs"], 1), f"{f['saturated']:.1%}", fmt(f["force_variation"], 1), fmt(f["peak_demand"], 2),
+                fmt(f["bounded"])]) + " |")
     lines += ["", f"The robustness sweep ({SWEEP_DRAWS} draws, seed {SWEEP_SEED}, {SWEEP_SCENARIO}; the draws vary the "
               "body mass, each propeller's gain, the reverse-thrust factor, the motor lag, the encoders and the noise "
               "on the angles read: docs/MODEL.md, \"Robustness sweep\"); the medians and mean are over the bounded draws:", ""]
