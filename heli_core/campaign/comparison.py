@@ -226,7 +226,7 @@ def preset_metrics_figures(name: str, config: Any) -> dict[str, dict[str, Any]]:
     return scenario_figures(contender, config.profile, config.scenarios)
 
 
-def comparison_markdown(fuzzy_out: Path, pid_out: Path | None = None, level: int = 2) -> str:
+def comparison_markdown(fuzzy_out: Path, pid_out: Path | None = None, level: int = 3) -> str:
     """The comparison as a section of docs/RESULTS.md: its table and its measured sentences."""
     data = compare(fuzzy_out, pid_out)
     rows, scenarios = data["rows"], data["scenarios"]

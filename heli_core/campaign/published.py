@@ -47,7 +47,7 @@ def progress_note(out: Path) -> str:
             f"claims are those of the finished runs, and the campaign's own command finishes the rest.")
 
 
-def published_section(out: Path | str, level: int = 2) -> str:
+def published_section(out: Path | str, level: int = 3) -> str:
     """The folder's report as markdown whose top heading is at `level`; each figure link names the
     file the campaign's ``--report-only`` writes into the folder (figures are not kept in git)."""
     out = Path(out)
@@ -63,7 +63,7 @@ def published_section(out: Path | str, level: int = 2) -> str:
     return markdown.strip() + "\n"
 
 
-def section_for(key: str, results: Path, level: int = 2) -> str:
+def section_for(key: str, results: Path, level: int = 3) -> str:
     """The generated section of a marker's key: a results folder's report, or for
     "<fuzzy folder>+<PID folder>" the comparison of the two (heli_core.campaign.comparison)."""
     if "+" in key:
