@@ -32,6 +32,12 @@ from .runner import load_config, load_runs
 SWEEP_DRAWS = 200  # the publication rule's sweep (docs/RESULTS.md, rig v2: >= 95 % of the draws bounded)
 SWEEP_SEED = 0
 SWEEP_SCENARIO = "nominal"
+PUBLISHABLE_BOUNDED_SHARE = 0.95  # the publication rule: at least this share of the sweep's draws bounded
+
+
+def sweep_passes(summary: dict[str, Any]) -> bool:
+    """Whether a sweep's bounded draws meet the publication rule's share."""
+    return summary["bounded"] >= PUBLISHABLE_BOUNDED_SHARE * summary["draws"]
 
 
 @dataclass(frozen=True)
@@ -212,7 +218,7 @@ def publication(fuzzy_out: Path) -> dict[str, Any]:
             row = {"contender": contender, "cost": _j(figures, weight),
                    "bounded_everywhere": all(f["bounded"] for f in figures.values()),
                    "step_change": float(abs(c2 - c1)), "step_robust": bool(abs(c2 - c1) <= tolerance),
-                   "sweep": sweep, "sweep_ok": bool(sweep and sweep["bounded"] >= 0.95 * sweep["draws"])}
+                   "sweep": sweep, "sweep_ok": bool(sweep and sweep_passes(sweep))}
             row["publishable"] = row["bounded_everywhere"] and row["step_robust"] and row["sweep_ok"]
             row["beats_preset"] = row["cost"] < preset_j
             rows.append(row)
@@ -340,7 +346,7 @@ def comparison_sentences(data: dict[str, Any]) -> list[str]:
         out.append("**Robustness sweep:** " + "; ".join(
             f"{r['contender'].title} bounded in {r['sweep']['bounded']} of {r['sweep']['draws']} draws "
             f"({r['sweep']['bounded'] / r['sweep']['draws']:.1%}, "
-            + ("at or above" if r["sweep"]["bounded"] >= 0.95 * r["sweep"]["draws"] else "below")
+            + ("at or above" if sweep_passes(r["sweep"]) else "below")
             + " the publication rule's 95 %)" for r in swept) + ".")
     return out
 

@@ -131,14 +131,15 @@ class CampaignConfig:
                                 options=self.model_options, profile=self.profile,
                                 bound_policy=self.bound_policy, racing=self.racing).check(limits)
 
-    def problem(self, step_check: bool | None = None, **changes: Any) -> HelicopterProblem:
+    def problem(self, step_check: bool | None = None, controller: str | None = None, **changes: Any) -> HelicopterProblem:
         """The objective of every run (model options overridden by `changes`, e.g. dt; the
-        report's step check asks for the plain cost with ``step_check=False``)."""
+        report's step check asks for the plain cost with ``step_check=False``; ``controller``: the
+        same cost for another controller, e.g. the report's PID baseline)."""
         options = replace(self.model_options, **changes) if changes else self.model_options
         cost = self.cost if step_check is None else replace(self.cost, step_check=step_check,
                                                             step_tolerance=self.cost.step_tolerance if step_check else None)
-        return HelicopterProblem(cost, options=options, bound_policy=self.bound_policy, controller=self.controller,
-                                 robust_scenarios=self.scenarios)
+        return HelicopterProblem(cost, options=options, bound_policy=self.bound_policy,
+                                 controller=controller or self.controller, robust_scenarios=self.scenarios)
 
     @property
     def scenarios(self) -> tuple[str, ...]:

@@ -41,7 +41,6 @@ import plotly.graph_objects as go
 from ..decision import PARAM_NAMES, PRESETS
 from ..optimize import REGISTRY
 from ..plots import response_figure
-from ..problem import HelicopterProblem
 from ..robustness import force_variation
 from ..options import PROFILES
 from ..scenarios import get_scenario
@@ -250,9 +249,7 @@ def simulation_tables(config: CampaignConfig, tables: dict[str, Any]) -> dict[st
                          "recorded": recorded, "difference": float(c2 - c1),
                          "step_dependent": bool(abs(c2 - c1) > STEP_TOLERANCE)})
     tables["step_check"] = step
-    pid_problem = HelicopterProblem(config.cost, options=options, bound_policy=config.bound_policy, controller="pid",
-                                    robust_scenarios=config.scenarios)
-    tables["pid_cost"] = float(pid_problem(np.asarray(PID_PRESETS[pid_name]["vector"], dtype=float))[0])
+    tables["pid_cost"] = float(config.problem(controller="pid")(np.asarray(PID_PRESETS[pid_name]["vector"], dtype=float))[0])
     return results
 
 
