@@ -129,11 +129,27 @@ def run_sweep(contender: Contender, profile: str) -> dict[str, Any]:
             "params": list(contender.params), **sweep.to_dict()}
 
 
+def profile_preset(profile: str) -> str | None:
+    """Today's fuzzy preset of a profile (the first by its file's order): the one a study's best
+    must beat to replace it."""
+    return next((name for name, r in PRESETS.items() if r["profile"] == profile), None)
+
+
+def preset_contender(name: str) -> Contender:
+    """A preset as a contender: its sweep sits beside the study's, under the key preset-<name>."""
+    return Contender(f"preset-{name}", f"`{name}`", "fuzzy",
+                     tuple(float(v) for v in PRESETS[name]["vector"]), "today's preset")
+
+
 def swept(fuzzy_out: Path, pid_out: Path | None) -> list[Contender]:
-    """Every controller that needs a sweep: each algorithm's best of the study, and the PIDs."""
+    """Every controller that needs a sweep: each algorithm's best of the study, the PIDs, and
+    the profile's fuzzy preset (the publication verdict compares the bests' sweeps with its)."""
     out = {c.sweep_name: c for c in algorithm_bests(fuzzy_out)}
     for contender in contenders(fuzzy_out, pid_out):
         out.setdefault(contender.sweep_name, contender)
+    preset = profile_preset(load_config(fuzzy_out).profile)
+    if preset is not None:
+        out.setdefault(f"preset-{preset}", preset_contender(preset))
     return list(out.values())
 
 
@@ -198,13 +214,15 @@ def _j(figures: dict[str, dict[str, Any]], weight: float) -> float:
 def publication(fuzzy_out: Path) -> dict[str, Any]:
     """The publication rule (docs/RESULTS.md, rig v2) on every algorithm's best of the study:
     bounded in every scenario, its cost moved by at most the step tolerance when the plant step is
-    refined, at least 95 % of the sweep's draws bounded; and whether it beats the profile's fuzzy
-    preset on J (from the same figures)."""
+    refined, at least 95 % of the sweep's draws bounded; whether it beats the profile's fuzzy
+    preset on J (from the same figures) and on the sweep (its file beside the bests'), and so
+    whether it replaces the preset."""
     config = load_config(fuzzy_out)
     weight = float(config.cost.effort_weight or 0.0)
     tolerance = config.cost.step_tolerance if config.cost.step_tolerance is not None else STEP_TOLERANCE
-    preset = next((name for name, r in PRESETS.items() if r["profile"] == config.profile), None)
+    preset = profile_preset(config.profile)
     preset_j = _j(preset_metrics_figures(preset, config), weight) if preset else math.inf
+    preset_sweep = _stored_sweep(fuzzy_out, preset_contender(preset)) if preset else None
     bests = algorithm_bests(fuzzy_out)
     rows = []
     if bests:
@@ -221,8 +239,21 @@ def publication(fuzzy_out: Path) -> dict[str, Any]:
                    "sweep": sweep, "sweep_ok": bool(sweep and sweep_passes(sweep))}
             row["publishable"] = row["bounded_everywhere"] and row["step_robust"] and row["sweep_ok"]
             row["beats_preset"] = row["cost"] < preset_j
+            row["sweep_no_worse"] = sweep_no_worse(sweep, preset_sweep)
+            row["replaces_preset"] = row["publishable"] and row["beats_preset"] and row["sweep_no_worse"]
             rows.append(row)
-    return {"preset": preset, "preset_cost": preset_j, "tolerance": tolerance, "rows": rows}
+    return {"preset": preset, "preset_cost": preset_j, "preset_sweep": preset_sweep, "tolerance": tolerance,
+            "rows": rows}
+
+
+def sweep_no_worse(sweep: dict[str, Any] | None, preset_sweep: dict[str, Any] | None) -> bool:
+    """A best's sweep is no worse than the preset's: as many draws bounded or more, and a median
+    RMSE over them no higher. A publishable best replaces the preset only with a lower J and such a
+    sweep: a lower J bought with a weaker sweep is a trade, and the preset is what a user takes to a
+    real rig, whose uncertain parts the sweep draws. False where either sweep is not recorded."""
+    if not (sweep and preset_sweep):
+        return False
+    return sweep["bounded"] >= preset_sweep["bounded"] and sweep["median_rmse"] <= preset_sweep["median_rmse"]
 
 
 def preset_metrics_figures(name: str, config: Any) -> dict[str, dict[str, Any]]:
@@ -283,37 +314,63 @@ def comparison_markdown(fuzzy_out: Path, pid_out: Path | None = None, level: int
     lines += ["", *[f"- {sentence}" for sentence in comparison_sentences(data)]]
     pub = data["publication"]
     if pub["rows"]:
+        ps = pub["preset_sweep"]
         lines += ["", f"{h}# Which of the study's bests could be published", "",
                   f"The publication rule (Part 2): bounded in every scenario; the cost moved by at most "
                   f"{pub['tolerance']:g} when the plant step is refined; at least 95 % of the {SWEEP_DRAWS} sweep "
-                  f"draws bounded. Beside it, J against today's preset `{pub['preset']}` "
-                  f"(J {fmt(pub['preset_cost'])} from the same figures).", ""]
+                  f"draws bounded. A best that passes replaces today's preset `{pub['preset']}` when its J is "
+                  f"below the preset's (J {fmt(pub['preset_cost'])} from the same figures) and its sweep is no "
+                  f"worse: as many draws bounded or more, and a median RMSE over them no higher (`{pub['preset']}`: "
+                  + (f"{ps['bounded']} of {ps['draws']} bounded, median RMSE {fmt(ps['median_rmse'])}" if ps
+                     else "its sweep not recorded") + "). The preset is what a user takes to a real rig, whose "
+                  "uncertain parts the sweep draws: a lower J bought with a weaker sweep is a trade, not a win.", ""]
         header = ["best", "J", "bounded in every scenario", "cost change, step refined", "sweep bounded",
-                  "publishable", f"J below `{pub['preset']}`'s"]
+                  "sweep median RMSE", "publishable", f"J below `{pub['preset']}`'s",
+                  f"sweep no worse than `{pub['preset']}`'s", "replaces the preset"]
         lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for r in pub["rows"]:
             sw = r["sweep"]
             lines.append("| " + " | ".join([
                 r["contender"].title, fmt(r["cost"]) if math.isfinite(r["cost"]) else "diverged",
                 fmt(r["bounded_everywhere"]), fmt(r["step_change"], 6),
-                f"{sw['bounded']} of {sw['draws']}" if sw else "not recorded", fmt(r["publishable"]),
-                fmt(r["beats_preset"])]) + " |")
+                f"{sw['bounded']} of {sw['draws']}" if sw else "not recorded",
+                fmt(sw["median_rmse"]) if sw else "", fmt(r["publishable"]),
+                fmt(r["beats_preset"]), fmt(r["sweep_no_worse"]), fmt(r["replaces_preset"])]) + " |")
         lines += ["", f"- {publication_sentence(pub)}"]
     return "\n".join(lines).strip() + "\n"
 
 
 def publication_sentence(pub: dict[str, Any]) -> str:
-    """Which bests pass the rule, and whether one of them should replace the preset."""
-    rows = pub["rows"]
+    """Which bests pass the rule, and whether one of them replaces the preset (sweep_no_worse):
+    the lowest J among those that also have a sweep no worse; else the preset stays, and the
+    passing bests with a lower J are named with the sweep that holds them back."""
+    rows, preset, ps = pub["rows"], pub["preset"], pub["preset_sweep"]
     ok = [r for r in rows if r["publishable"]]
-    better = [r for r in ok if r["beats_preset"]]
     text = (f"**Publishable: {count_phrase(len(ok), len(rows), 'best')}**"
             + (f" ({', '.join(r['contender'].title for r in ok)})" if ok and len(ok) < len(rows) else "") + "; ")
-    if better:
-        top = min(better, key=lambda r: r["cost"])
-        return text + (f"**{top['contender'].title} passes and its J ({fmt(top['cost'])}) is below `{pub['preset']}`'s "
-                       f"({fmt(pub['preset_cost'])})**: it is the candidate to replace the preset.")
-    return text + f"**none that passes has a J below `{pub['preset']}`'s ({fmt(pub['preset_cost'])})**: the preset stays."
+    replacing = [r for r in ok if r["replaces_preset"]]
+    if replacing:
+        top = min(replacing, key=lambda r: r["cost"])
+        return text + (f"**{top['contender'].title} passes, its J ({fmt(top['cost'])}) is below `{preset}`'s "
+                       f"({fmt(pub['preset_cost'])}) and its sweep is no worse ({_sweep_words(top['sweep'])}; "
+                       f"`{preset}`: {_sweep_words(ps)})**: it replaces the preset.")
+    lower = sorted((r for r in ok if r["beats_preset"]), key=lambda r: r["cost"])
+    if lower and not ps:
+        return text + (f"**{lower[0]['contender'].title} passes with a J ({fmt(lower[0]['cost'])}) below `{preset}`'s "
+                       f"({fmt(pub['preset_cost'])}), but `{preset}`'s sweep is not recorded** "
+                       "(tools/publish_study.py records it): the preset stays until it is.")
+    if not lower:
+        return text + f"**none that passes has a J below `{preset}`'s ({fmt(pub['preset_cost'])})**: the preset stays."
+    return text + (f"**none that passes has both a J below `{preset}`'s ({fmt(pub['preset_cost'])}) and a sweep no "
+                   f"worse than its ({_sweep_words(ps)})**: the preset stays. "
+                   + "; ".join(f"{r['contender'].title} has a lower J ({fmt(r['cost'])}) and a weaker sweep "
+                               f"({_sweep_words(r['sweep'])})" for r in lower) + ".")
+
+
+def _sweep_words(summary: dict[str, Any] | None) -> str:
+    if not summary:
+        return "sweep not recorded"
+    return f"{summary['bounded']} of {summary['draws']} draws bounded, median RMSE {fmt(summary['median_rmse'])}"
 
 
 def comparison_sentences(data: dict[str, Any]) -> list[str]:
@@ -352,5 +409,5 @@ def comparison_sentences(data: dict[str, Any]) -> list[str]:
 
 
 __all__ = ["Contender", "algorithm_bests", "best_of", "contenders", "compare", "comparison_markdown",
-           "comparison_sentences", "publication", "publication_sentence", "record_sweeps", "run_sweep", "swept",
-           "sweep_path", "SWEEP_DRAWS"]
+           "comparison_sentences", "preset_contender", "profile_preset", "publication", "publication_sentence",
+           "record_sweeps", "run_sweep", "swept", "sweep_no_worse", "sweep_path", "SWEEP_DRAWS"]

@@ -230,7 +230,8 @@ def test_the_comparisons_sentences_point_the_way_the_published_figures_do(key):
 @pytest.mark.parametrize("key", COMPARISONS)
 def test_the_publication_verdict_follows_the_rule_on_the_published_data(key):
     """Bounded everywhere (bests.json), step-robust (the report's step check in tables.json), 95 % of
-    the sweep bounded (the sweep files), and J below today's preset (its file's figures)."""
+    the sweep bounded (the sweep files); it replaces today's preset only with a J below the
+    preset's (its file's figures) and a sweep no worse (the preset's sweep file beside the bests')."""
     fuzzy, _ = _comparison_folders(key)
     config = load_config(fuzzy)
     bests = json.loads((fuzzy / "bests.json").read_text())["controllers"]
@@ -240,20 +241,33 @@ def test_the_publication_verdict_follows_the_rule_on_the_published_data(key):
     def cost(metrics):
         return max(m["rmse"] + 0.01 * m["iacs"] / 20.0 for m in metrics.values())
 
-    passing, better = [], []
+    def bounded_and_median(name):
+        draws = json.loads((fuzzy / "sweeps" / f"{name}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())["draws"]
+        kept = [d["rmse"] for d in draws if d["bounded"]]
+        return len(kept), float(np.median(kept))
+
+    preset_bounded, preset_median = bounded_and_median(f"preset-{preset}")
+    passing, better, replacing = [], [], []
     for alg in config.algorithms:
         if alg not in bests:
             continue
-        sweep = json.loads((fuzzy / "sweeps" / f"best-{alg}-nominal-{SWEEP_DRAWS}-seed0.json").read_text())
+        bounded, median = bounded_and_median(f"best-{alg}")
         ok = (not any(m["diverged"] for m in bests[alg]["metrics"].values())
               and abs(step[alg]["difference"]) <= config.cost.step_tolerance
-              and sum(d["bounded"] for d in sweep["draws"]) >= 0.95 * SWEEP_DRAWS)
+              and bounded >= 0.95 * SWEEP_DRAWS)
         if ok:
             passing.append(alg)
             if cost(bests[alg]["metrics"]) < cost(PRESET_FILES[preset]["metrics"]):
                 better.append(alg)
+                if bounded >= preset_bounded and median <= preset_median:
+                    replacing.append(alg)
     line = _claim(section_of(RESULTS_TEXT, key), "Publishable")
     n = sum(alg in bests for alg in config.algorithms)
     words = {0: f"none of the {n} bests", n: f"all {n} bests"}.get(len(passing), f"{len(passing)} of the {n} bests")
     assert f"**Publishable: {words}**" in line
-    assert ("the preset stays" in line) == (not better)
+    assert ("the preset stays" in line) == (not replacing)
+    assert ("it replaces the preset" in line) == bool(replacing)
+    # the passing bests with a lower J but a weaker sweep are each named with it
+    assert line.count("has a lower J") == (0 if replacing else len(better))
+    if better:  # the verdict quotes the preset's sweep it was measured against
+        assert f"{preset_bounded} of {SWEEP_DRAWS} draws bounded, median RMSE {preset_median:.4f})" in line
